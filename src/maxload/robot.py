@@ -28,6 +28,7 @@ log = logging.getLogger(__name__)
 BUNDLED_ROBOTS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "wheeled-2link": ("wheeled_2link.urdf", "tool", ("base_x", "base_y", "base_yaw")),
     "puma-track": ("puma_track.urdf", "tool", ("track",)),
+    "single-link": ("single_link.urdf", "tool", ()),
 }
 
 #: Largest URDF we read [bytes]; a robot description is never this big.
@@ -86,7 +87,13 @@ def read_urdf_text(path: str | Path) -> str:
 
 def check_urdf_xml(raw: bytes | str, source: str = "<string>") -> str:
     """Check URDF text for safety and well-formedness; see :func:`read_urdf_text`."""
-    data = raw.encode() if isinstance(raw, str) else raw
+    if isinstance(raw, str):
+        data = raw.encode("utf-8")
+    else:
+        try:
+            data = raw.decode("utf-8-sig").encode("utf-8")
+        except UnicodeDecodeError:
+            raise RobotFileError(f"{source}: not UTF-8 text (URDF files are UTF-8)") from None
     if _DTD_PATTERN.search(data):
         raise RobotFileError(
             f"{source}: the URDF declares a DOCTYPE or ENTITY; URDF needs neither and "
@@ -311,6 +318,8 @@ class Robot:
         mass
             Payload [kg], finite and ≥ 0.
         """
+        if isinstance(mass, bool):
+            raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
         try:
             m = float(mass)
         except (TypeError, ValueError):
@@ -352,10 +361,16 @@ class Robot:
         q, _ = self._qv(q)
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
+    def _acc(self, a: np.ndarray) -> np.ndarray:
+        a = np.asarray(a, dtype=float)
+        if a.shape != (self.nv,):
+            raise InvalidValueError("a", a.shape, f"shape ({self.nv},)")
+        return a
+
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics τ = M(q) a + C(q, v) + G(q), (nv,) [N or N·m]."""
         q, v = self._qv(q, v)
-        return pin.rnea(self.model, self.data, q, v, np.asarray(a, dtype=float)).copy()
+        return pin.rnea(self.model, self.data, q, v, self._acc(a)).copy()
 
     def rnea_derivatives(
         self, q: np.ndarray, v: np.ndarray, a: np.ndarray
@@ -368,9 +383,7 @@ class Robot:
             ∂τ/∂q, ∂τ/∂v and ∂τ/∂a = M(q) (symmetric).
         """
         q, v = self._qv(q, v)
-        dq, dv, M = pin.computeRNEADerivatives(
-            self.model, self.data, q, v, np.asarray(a, dtype=float)
-        )
+        dq, dv, M = pin.computeRNEADerivatives(self.model, self.data, q, v, self._acc(a))
         M = np.triu(M) + np.triu(M, 1).T
         return dq.copy(), dv.copy(), M
 
@@ -433,5 +446,6 @@ def load_robot(name: str) -> Robot:
     if name not in BUNDLED_ROBOTS:
         raise UnknownNameError("robot", name, BUNDLED_ROBOTS)
     filename, frame, base = BUNDLED_ROBOTS[name]
-    return Robot.from_urdf(urdf_directory() / filename, payload_frame=frame, base_joints=base,
-                           name=name)
+    return Robot.from_urdf(
+        urdf_directory() / filename, payload_frame=frame, base_joints=base, name=name
+    )

@@ -1,0 +1,104 @@
+"""Actuator bounds: the speed–torque line of a permanent-magnet DC motor (Eq. 24, 51).
+
+``U⁺ = K₁ − K₂ q̇`` and ``U⁻ = −K₁ − K₂ q̇`` with ``K₁`` the stall torques and
+``K₂ = diag(τ_s / ω_s)`` (stall torque over no-load speed).  A constant
+(speed-independent) bound is the special case ``K₂ = 0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from maxload.errors import InvalidValueError
+
+
+def _vector(name: str, value: Sequence[float] | float, n: int | None = None) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or (n is not None and arr.shape != (n,)):
+        shape = f"({n},)" if n is not None else "a vector"
+        raise InvalidValueError(name, value, f"shape {shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidValueError(name, value, "finite numbers")
+    return arr
+
+
+@dataclass(frozen=True)
+class DCMotorBounds:
+    """Speed-dependent torque bounds of ``n`` DC motors (Eq. 24).
+
+    Parameters
+    ----------
+    k1 : (n,) array [N·m or N]
+        Stall torques (force for a prismatic joint), > 0.
+    k2 : (n,) array [N·m·s/rad or N·s/m]
+        Slopes of the speed–torque lines, ≥ 0 (the diagonal of ``K₂``).
+    """
+
+    k1: np.ndarray
+    k2: np.ndarray
+
+    def __post_init__(self) -> None:
+        k1 = _vector("k1", self.k1)
+        k2 = _vector("k2", self.k2, k1.size)
+        if np.any(k1 <= 0):
+            raise InvalidValueError("k1", self.k1, "stall torques > 0 [N·m]")
+        if np.any(k2 < 0):
+            raise InvalidValueError("k2", self.k2, "slopes ≥ 0 [N·m·s/rad]")
+        object.__setattr__(self, "k1", k1)
+        object.__setattr__(self, "k2", k2)
+
+    @classmethod
+    def from_stall(
+        cls, stall_torque: Sequence[float], no_load_speed: Sequence[float]
+    ) -> DCMotorBounds:
+        """Bounds from stall torques τ_s [N·m] and no-load speeds ω_s [rad/s]."""
+        ts = _vector("stall_torque", stall_torque)
+        ws = _vector("no_load_speed", no_load_speed, ts.size)
+        if np.any(ws <= 0):
+            raise InvalidValueError("no_load_speed", no_load_speed, "speeds > 0 [rad/s]")
+        return cls(ts, ts / ws)
+
+    @classmethod
+    def constant(cls, bound: Sequence[float]) -> DCMotorBounds:
+        """Speed-independent symmetric bounds ``|u| ≤ bound`` [N·m]."""
+        b = _vector("bound", bound)
+        return cls(b, np.zeros_like(b))
+
+    @property
+    def n(self) -> int:
+        """Number of actuators."""
+        return int(self.k1.size)
+
+    @property
+    def no_load_speed(self) -> np.ndarray:
+        """No-load speeds ω_s = k1 / k2 [rad/s] (inf where k2 = 0)."""
+        with np.errstate(divide="ignore"):
+            return np.where(self.k2 > 0, self.k1 / np.where(self.k2 > 0, self.k2, 1.0), np.inf)
+
+    def upper(self, v: np.ndarray) -> np.ndarray:
+        """U⁺(v) = K₁ − K₂ v; ``v`` is (n,) or (n, N) [rad/s]; same shape out [N·m]."""
+        v = np.asarray(v, dtype=float)
+        k1 = self.k1.reshape((-1,) + (1,) * (v.ndim - 1))
+        k2 = self.k2.reshape((-1,) + (1,) * (v.ndim - 1))
+        return k1 - k2 * v
+
+    def lower(self, v: np.ndarray) -> np.ndarray:
+        """U⁻(v) = −K₁ − K₂ v; ``v`` is (n,) or (n, N) [rad/s]; same shape out [N·m]."""
+        v = np.asarray(v, dtype=float)
+        k1 = self.k1.reshape((-1,) + (1,) * (v.ndim - 1))
+        k2 = self.k2.reshape((-1,) + (1,) * (v.ndim - 1))
+        return -k1 - k2 * v
+
+    def violation(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Relative bound violation max(u − U⁺, U⁻ − u, 0) / K₁, same shape as ``u`` [1]."""
+        u = np.asarray(u, dtype=float)
+        k1 = self.k1.reshape((-1,) + (1,) * (u.ndim - 1))
+        over = np.maximum(u - self.upper(v), self.lower(v) - u)
+        return np.maximum(over, 0.0) / k1
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """JSON-friendly form."""
+        return {"k1": self.k1.tolist(), "k2": self.k2.tolist()}

@@ -1,0 +1,218 @@
+"""Reduced dynamics of the arm given the prescribed base motion (Eq. 7–10, 41–44).
+
+With the base coordinates ``q_r(t)`` known, the arm rows of Eq. 7 read
+
+    u = M_nr,nr(q) q̈_nr + M_nr,r(q) q̈_r + h_nr(q, q̇)                    (Eq. 8)
+
+so with the state x = [q_nr, v_nr] (Eq. 9)
+
+    ẋ = f(t, x, u) = [v_nr;  M_nr,nr⁻¹ (u − M_nr,r a_r − h_nr)]            (Eq. 10)
+
+``N(x) = −M_nr,nr⁻¹ (M_nr,r a_r + h_nr)`` and ``Z(x) = M_nr,nr⁻¹``.  Every
+quantity comes from Pinocchio: ``τ₀ = RNEA(q, v, [a_r, 0])`` gives the arm rows
+``M_nr,r a_r + h_nr``, CRBA gives ``M``, and the derivatives follow from
+``computeRNEADerivatives`` by implicit differentiation of ``RNEA_nr(q, v, a) = u``:
+
+    ∂a_nr/∂x = −M_nr,nr⁻¹ ∂τ_nr/∂x   (arm columns),    ∂a_nr/∂u = M_nr,nr⁻¹.
+
+The base rows of RNEA along the motion are the force/torque the base drive
+must supply.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from maxload.errors import InvalidValueError
+from maxload.redundancy import BaseMotion, NoBaseMotion
+from maxload.robot import Robot
+
+
+@dataclass
+class DynamicsEvaluation:
+    """Reduced dynamics at N nodes (node index last for vectors, first for matrices).
+
+    Attributes
+    ----------
+    a : (m, N) [rad/s²]
+        Arm accelerations.
+    Z : (N, m, m) [1/(kg·m²)]
+        M_nr,nr⁻¹.
+    tau0 : (m, N) [N·m]
+        M_nr,r a_r + h_nr, the torque the arm needs for zero arm acceleration.
+    da_dq, da_dv : (N, m, m) or None
+        ∂a_nr/∂q_nr and ∂a_nr/∂v_nr at fixed u.
+    base_force : (n_base, N) or None [N or N·m]
+        Base rows of RNEA at the actual accelerations.
+    """
+
+    a: np.ndarray
+    Z: np.ndarray
+    tau0: np.ndarray
+    da_dq: np.ndarray | None = None
+    da_dv: np.ndarray | None = None
+    base_force: np.ndarray | None = None
+
+
+class ReducedDynamics:
+    """Arm dynamics f(t, x, u) along a prescribed base motion.
+
+    Parameters
+    ----------
+    robot
+        The robot (its payload is the one set on it).
+    base_motion
+        Prescribed base motion; must have ``robot.n_base`` coordinates.
+    """
+
+    def __init__(self, robot: Robot, base_motion: BaseMotion | None = None) -> None:
+        if base_motion is None:
+            base_motion = NoBaseMotion()
+        if base_motion.n != robot.n_base:
+            raise InvalidValueError(
+                "base_motion", type(base_motion).__name__, f"{robot.n_base} base coordinates"
+            )
+        self.robot = robot
+        self.base_motion = base_motion
+        self.m = robot.n_arm
+        self._arm_q = robot.arm_q
+        self._arm_v = robot.arm_v
+        self._base_q = robot.base_q
+        self._base_v = robot.base_v
+        self._ix = np.ix_(robot.arm_v, robot.arm_v)
+        self._triu = np.triu_indices(self.m, 1)
+        self._cache_t: np.ndarray | None = None
+        self._cache_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def base_states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_r, v_r, a_r at the times t, each (n_base, N); cached for repeated meshes."""
+        t = np.asarray(t, dtype=float)
+        if (
+            self._cache_t is not None
+            and self._cache_t.shape == t.shape
+            and np.array_equal(self._cache_t, t)
+        ):
+            return self._cache_base  # type: ignore[return-value]
+        out = self.base_motion(t)
+        self._cache_t = t.copy()
+        self._cache_base = out
+        return out
+
+    def evaluate(
+        self,
+        t: np.ndarray,
+        q_nr: np.ndarray,
+        v_nr: np.ndarray,
+        u: np.ndarray | None,
+        derivatives: bool = True,
+        base_force: bool = False,
+        control: object | None = None,
+    ) -> DynamicsEvaluation:
+        """Evaluate the reduced dynamics at N nodes.
+
+        Parameters
+        ----------
+        t : (N,) [s]
+        q_nr, v_nr : (m, N) [rad, rad/s]
+        u : (m, N) [N·m] or None
+            Arm torques.  When None, ``control(Z, tau0, v_nr)`` is called
+            with the node-stacked Z and τ₀ and must return u (m, N): this lets
+            the PMP control law (which depends on Z) be evaluated before the
+            accelerations without a second pass over the nodes.
+        derivatives
+            Also compute ∂a/∂q and ∂a/∂v (one ``computeRNEADerivatives`` per node).
+        base_force
+            Also return the base rows of RNEA at the actual accelerations.
+        """
+        robot = self.robot
+        model, data = robot.model, robot.data
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        N = t.size
+        m = self.m
+        qr, vr, ar = self.base_states(t)
+        # full configurations, velocities and accelerations, one row per node
+        Q = np.empty((N, robot.nq))
+        V = np.empty((N, robot.nv))
+        A = np.zeros((N, robot.nv))
+        Q[:, self._base_q] = qr.T
+        Q[:, self._arm_q] = np.asarray(q_nr).T
+        V[:, self._base_v] = vr.T
+        V[:, self._arm_v] = np.asarray(v_nr).T
+        A[:, self._base_v] = ar.T
+        ix = self._ix
+        arm_v = self._arm_v
+        Mnn = np.empty((N, m, m))
+        tau0 = np.empty((m, N))
+        rnea, crba = pin.rnea, pin.crba
+        for k in range(N):
+            tau0[:, k] = rnea(model, data, Q[k], V[k], A[k])[arm_v]
+            Mnn[k] = crba(model, data, Q[k])[ix]
+        iu = self._triu
+        Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
+        Z = np.linalg.inv(Mnn)
+        if u is None:
+            if control is None:
+                raise InvalidValueError("u", None, "torques or a control law")
+            u = control(Z, tau0, v_nr)
+        a = np.einsum("kij,jk->ik", Z, u - tau0)
+        out = DynamicsEvaluation(a=a, Z=Z, tau0=tau0)
+        if derivatives or base_force:
+            A[:, arm_v] = a.T
+            base_v = self._base_v
+            bf = np.empty((robot.n_base, N)) if base_force else None
+            if derivatives:
+                dq = np.empty((N, m, m))
+                dv = np.empty((N, m, m))
+                derivs = pin.computeRNEADerivatives
+                for k in range(N):
+                    dtq, dtv, _ = derivs(model, data, Q[k], V[k], A[k])
+                    dq[k] = dtq[ix]
+                    dv[k] = dtv[ix]
+                    if base_force:
+                        bf[:, k] = data.tau[base_v]
+                out.da_dq = -np.matmul(Z, dq)
+                out.da_dv = -np.matmul(Z, dv)
+            else:
+                for k in range(N):
+                    bf[:, k] = rnea(model, data, Q[k], V[k], A[k])[base_v]
+            out.base_force = bf
+        return out
+
+    def f(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """ẋ = f(t, x, u) at one time: x = [q_nr, v_nr] (2m,), u (m,) → (2m,)."""
+        m = self.m
+        robot = self.robot
+        x = np.asarray(x, dtype=float)
+        qr, vr, ar = self.base_motion(t)
+        q = np.empty(robot.nq)
+        v = np.empty(robot.nv)
+        a = np.zeros(robot.nv)
+        q[self._base_q], q[self._arm_q] = qr, x[:m]
+        v[self._base_v], v[self._arm_v] = vr, x[m:]
+        a[self._base_v] = ar
+        tau0 = pin.rnea(robot.model, robot.data, q, v, a)[self._arm_v]
+        M = pin.crba(robot.model, robot.data, q)
+        Mnn = np.triu(M[self._ix])
+        Mnn = Mnn + np.triu(Mnn, 1).T
+        acc = np.linalg.solve(Mnn, np.asarray(u, dtype=float) - tau0)
+        return np.concatenate([x[m:], acc])
+
+    def jacobians(self, t: float, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """∂f/∂x (2m, 2m) and ∂f/∂u (2m, m) at one time."""
+        m = self.m
+        x = np.asarray(x, dtype=float)
+        ev = self.evaluate(np.array([t]), x[:m, None], x[m:, None], np.asarray(u, float)[:, None])
+        fx = np.zeros((2 * m, 2 * m))
+        fx[:m, m:] = np.eye(m)
+        fx[m:, :m] = ev.da_dq[0]
+        fx[m:, m:] = ev.da_dv[0]
+        fu = np.zeros((2 * m, m))
+        fu[m:] = ev.Z[0]
+        return fx, fu
+
+    def base_force(self, t: np.ndarray, q_nr: np.ndarray, v_nr: np.ndarray, u: np.ndarray):
+        """Base drive force/torque along a motion, (n_base, N) [N or N·m]."""
+        return self.evaluate(t, q_nr, v_nr, u, derivatives=False, base_force=True).base_force

@@ -1,0 +1,304 @@
+"""The improved Pontryagin formulation of §4.1 (Eq. 25–32) as a 4m-dimensional ODE.
+
+Cost ``L = ½‖q‖²_W₁ + ½‖v‖²_W₂ + ½‖u‖²_R`` (Eq. 26), Hamiltonian (Eq. 28)
+
+    H = L + ψ₁ᵀ v + ψ₂ᵀ (N(x) + Z(x) u),
+
+control law (Eq. 32) ``u = clip(−R⁻¹ Zᵀ ψ₂, U⁻(v), U⁺(v))`` with the DC-motor
+bounds of Eq. 24, and costate equations (Eq. 30) ``ψ̇ = −∂H/∂x``.
+
+State-dependent bounds
+----------------------
+The paper differentiates H with u held fixed.  When a torque rides on its
+speed-dependent bound, ``u = U±(v)`` changes with v, and the necessary
+condition for such mixed state–control constraints adds ``−μ ∂c/∂x`` to the
+costate equation (``μ`` the constraint multiplier).  From stationarity of the
+augmented Hamiltonian, ``μ = ∓∂H/∂u`` on the active bound, which makes the
+corrected equation the total derivative of the minimised Hamiltonian
+``H*(x, ψ) = H(x, u*(x, ψ), ψ)``:
+
+    ψ̇₂ = −∂H/∂v|_u − (∂u*/∂v)ᵀ ∂H/∂u,    ∂u*_i/∂v_i = −K₂,ii on an active bound.
+
+We use this (``bound_sensitivity=True``, the default) because it is the
+condition a true optimum satisfies; ``bound_sensitivity=False`` reproduces the
+paper's equations.  The term vanishes wherever no torque is saturated, and
+for constant bounds (K₂ = 0).
+
+Scaling
+-------
+Only the ratios of W₁, W₂, R matter, so the problem is solved with the weights
+divided by ``s = mean(diag R)``; the costates of the scaled problem are
+``p = ψ / s`` (order of the torques rather than of R·u).  Results report ψ.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from maxload.actuators import DCMotorBounds
+from maxload.dynamics import ReducedDynamics
+from maxload.errors import InvalidValueError
+
+
+def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive: bool):
+    arr = np.asarray(w, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(m, float(arr))
+    if arr.ndim == 1:
+        if arr.shape != (m,):
+            raise InvalidValueError(name, w, f"{m} diagonal entries or an ({m}, {m}) matrix")
+        arr = np.diag(arr)
+    if arr.shape != (m, m) or not np.all(np.isfinite(arr)):
+        raise InvalidValueError(name, w, f"a finite ({m}, {m}) matrix")
+    if not np.allclose(arr, arr.T, rtol=1e-12, atol=0):
+        raise InvalidValueError(name, w, "a symmetric matrix")
+    eig = np.linalg.eigvalsh(arr)
+    if positive and eig.min() <= 0:
+        raise InvalidValueError(name, w, "a positive definite matrix")
+    if not positive and eig.min() < -1e-14 * max(1.0, abs(eig).max()):
+        raise InvalidValueError(name, w, "a positive semidefinite matrix")
+    return arr
+
+
+@dataclass
+class ControlLaw:
+    """The control of Eq. 32 at N nodes and what the Jacobians need of it."""
+
+    u: np.ndarray  # (m, N) applied torque [N·m]
+    u_free: np.ndarray  # (m, N) unconstrained −R⁻¹Zᵀψ₂ [N·m]
+    upper: np.ndarray  # (m, N) U⁺(v)
+    lower: np.ndarray  # (m, N) U⁻(v)
+    saturated: np.ndarray  # (m, N) bool: on a bound
+
+
+class PMPProblem:
+    """The state–costate ODE y = [q, v, p₁, p₂] (4m) and its boundary conditions.
+
+    Parameters
+    ----------
+    dynamics
+        Reduced dynamics of the arm.
+    bounds
+        DC-motor bounds of the arm actuators (or None for unbounded controls).
+    W1, W2, R
+        Weights of Eq. 26, (m,) diagonals or (m, m) matrices.
+    x0, xf : (2m,)
+        Initial and final states [q, v] (Eq. 12–13) [rad, rad/s].
+    final_time : float [s]
+    bound_sensitivity
+        Include the active-bound term in the costate equation (module doc).
+    sharpness
+        None for the exact clip of Eq. 32; a positive number for a smooth
+        saturation (softplus of width ``1/sharpness`` in torque units) used
+        for continuation.
+    """
+
+    def __init__(
+        self,
+        dynamics: ReducedDynamics,
+        bounds: DCMotorBounds | None,
+        W1,
+        W2,
+        R,
+        x0: np.ndarray,
+        xf: np.ndarray,
+        final_time: float,
+        bound_sensitivity: bool = True,
+        sharpness: float | None = None,
+    ) -> None:
+        m = dynamics.m
+        self.dynamics = dynamics
+        self.m = m
+        if bounds is not None and bounds.n != m:
+            raise InvalidValueError("actuators", bounds.n, f"{m} arm actuators")
+        self.bounds = bounds
+        self.W1 = _weight("W1", W1, m, positive=False)
+        self.W2 = _weight("W2", W2, m, positive=False)
+        self.R = _weight("R", R, m, positive=True)
+        self.scale = float(np.mean(np.diag(self.R)))
+        self._W1 = self.W1 / self.scale
+        self._W2 = self.W2 / self.scale
+        self._R = self.R / self.scale
+        self._Rinv = np.linalg.inv(self._R)
+        self.x0 = np.asarray(x0, dtype=float)
+        self.xf = np.asarray(xf, dtype=float)
+        for name, x in (("x0", self.x0), ("xf", self.xf)):
+            if x.shape != (2 * m,) or not np.all(np.isfinite(x)):
+                raise InvalidValueError(name, x.tolist(), f"{2 * m} finite numbers")
+        if not (np.isfinite(final_time) and final_time > 0):
+            raise InvalidValueError("final_time", final_time, "a time > 0 [s]")
+        self.final_time = float(final_time)
+        self.bound_sensitivity = bound_sensitivity
+        self.sharpness = sharpness
+        #: evaluation counters, shared with the copies made by :meth:`with_options`
+        self.counters = {"rhs": 0, "jac": 0, "rhs_nodes": 0}
+
+    @property
+    def n_rhs(self) -> int:
+        """Right-hand-side evaluations so far."""
+        return self.counters["rhs"]
+
+    @property
+    def n_jac(self) -> int:
+        """Jacobian evaluations so far."""
+        return self.counters["jac"]
+
+    # ------------------------------------------------------------ control law
+    def control(self, Z: np.ndarray, p2: np.ndarray, v: np.ndarray) -> ControlLaw:
+        """Eq. 32 at N nodes: Z (N, m, m), p₂ (m, N) scaled costate, v (m, N)."""
+        ZT_p2 = np.einsum("kji,jk->ik", Z, p2)  # Zᵀ p₂, (m, N)
+        u_free = -self._Rinv @ ZT_p2
+        if self.bounds is None:
+            inf = np.full_like(u_free, np.inf)
+            return ControlLaw(u_free, u_free, inf, -inf, np.zeros(u_free.shape, bool))
+        up = self.bounds.upper(v)
+        lo = self.bounds.lower(v)
+        if self.sharpness is None:
+            u = np.clip(u_free, lo, up)
+        else:
+            u = smooth_clip(u_free, lo, up, self.sharpness)
+        sat = (u_free > up) | (u_free < lo)
+        return ControlLaw(u, u_free, up, lo, sat)
+
+    # ------------------------------------------------------------------- ODE
+    def _split(self, y: np.ndarray):
+        m = self.m
+        return y[:m], y[m : 2 * m], y[2 * m : 3 * m], y[3 * m :]
+
+    def _evaluate(self, t: np.ndarray, y: np.ndarray):
+        q, v, p1, p2 = self._split(y)
+        law: list[ControlLaw] = []
+
+        def control(Z, tau0, v_nr):
+            law.append(self.control(Z, p2, v_nr))
+            return law[0].u
+
+        ev = self.dynamics.evaluate(t, q, v, None, derivatives=True, control=control)
+        return q, v, p1, p2, ev, law[0]
+
+    def _rhs_from(self, q, v, p1, p2, ev, law) -> np.ndarray:
+        dp1 = -(self._W1 @ q) - np.einsum("kji,jk->ik", ev.da_dq, p2)
+        dp2 = -(self._W2 @ v) - p1 - np.einsum("kji,jk->ik", ev.da_dv, p2)
+        if self.bounds is not None and self.bound_sensitivity:
+            # total derivative of H*: −(∂u*/∂v)ᵀ ∂H/∂u with ∂u*/∂v = −K₂ on active bounds
+            g = self._R @ law.u + np.einsum("kji,jk->ik", ev.Z, p2)
+            dudv = self._dudv(law)
+            dp2 = dp2 - dudv * g
+        return np.concatenate([v, ev.a, dp1, dp2])
+
+    def _dudv(self, law: ControlLaw) -> np.ndarray:
+        """Diagonal ∂u*_i/∂v_i (m, N) of the applied control through the bounds."""
+        k2 = self.bounds.k2[:, None]
+        if self.sharpness is None:
+            return np.where(law.saturated, -k2, 0.0)
+        # smooth clip: du/dv = −K₂ (∂u/∂lo + ∂u/∂up)
+        w_lo, w_up = smooth_clip_weights(law.u_free, law.lower, law.upper, self.sharpness)
+        return -k2 * (w_lo + w_up)
+
+    def rhs(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """dy/dt at N nodes: t (N,), y (4m, N) → (4m, N)."""
+        self.counters["rhs"] += 1
+        self.counters["rhs_nodes"] += np.size(t)
+        return self._rhs_from(*self._evaluate(np.atleast_1d(t), y))
+
+    def jac(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """∂(dy/dt)/∂y at N nodes, (4m, 4m, N).
+
+        Costate columns are analytic (the right-hand side is linear in p
+        except through the control law, whose derivative is known); state
+        columns are forward differences of the analytic first derivatives
+        (2m extra evaluations of the RNEA derivatives per node).
+        """
+        self.counters["jac"] += 1
+        t = np.atleast_1d(t)
+        m = self.m
+        n = 4 * m
+        N = t.size
+        q, v, p1, p2, ev, law = self._evaluate(t, y)
+        f0 = self._rhs_from(q, v, p1, p2, ev, law)
+        J = np.zeros((n, n, N))
+        # --- state columns by forward differences
+        for j in range(2 * m):
+            h = 1e-7 * np.maximum(1.0, np.abs(y[j]))
+            yp = y.copy()
+            yp[j] += h
+            fp = self._rhs_from(*self._evaluate(t, yp))
+            J[:, j, :] = (fp - f0) / h
+        # --- costate columns, analytic
+        Z = ev.Z  # (N, m, m)
+        if self.sharpness is None:
+            dudf = (~law.saturated).astype(float)  # ∂u/∂u_free
+        else:
+            w_lo, w_up = smooth_clip_weights(law.u_free, law.lower, law.upper, self.sharpness)
+            dudf = 1.0 - w_lo - w_up
+        # ∂u_free/∂p₂ = −R⁻¹ Zᵀ  (N, m, m)
+        dufree_dp2 = -np.einsum("ij,klj->kil", self._Rinv, Z)
+        du_dp2 = dudf.T[:, :, None] * dufree_dp2  # (N, m, m)
+        dv_dp2 = np.einsum("kij,kjl->kil", Z, du_dp2)  # ∂a/∂p₂
+        J[m : 2 * m, 3 * m :, :] = np.moveaxis(dv_dp2, 0, -1)
+        J[2 * m : 3 * m, 3 * m :, :] = -np.moveaxis(np.transpose(ev.da_dq, (0, 2, 1)), 0, -1)
+        J[3 * m :, 2 * m : 3 * m, :] = -np.eye(m)[:, :, None]
+        dp2_dp2 = -np.transpose(ev.da_dv, (0, 2, 1))
+        if self.bounds is not None and self.bound_sensitivity:
+            dudv = self._dudv(law)  # (m, N)
+            # g = R u + Zᵀ p₂ ; ∂g/∂p₂ = R ∂u/∂p₂ + Zᵀ
+            dg_dp2 = np.einsum("ij,kjl->kil", self._R, du_dp2) + np.transpose(Z, (0, 2, 1))
+            dp2_dp2 = dp2_dp2 - dudv.T[:, :, None] * dg_dp2
+        J[3 * m :, 3 * m :, :] = np.moveaxis(dp2_dp2, 0, -1)
+        return J
+
+    # ------------------------------------------------------------------- BCs
+    def bc(self, ya: np.ndarray, yb: np.ndarray) -> np.ndarray:
+        """Boundary residuals (Eq. 12–13): x(0) − x₀ and x(t_f) − x_f, (4m,)."""
+        m2 = 2 * self.m
+        return np.concatenate([ya[:m2] - self.x0, yb[:m2] - self.xf])
+
+    def bc_jac(self, ya: np.ndarray, yb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Constant Jacobians of :meth:`bc` with respect to y(0) and y(t_f)."""
+        n = 4 * self.m
+        m2 = 2 * self.m
+        dA = np.zeros((n, n))
+        dB = np.zeros((n, n))
+        dA[:m2, :m2] = np.eye(m2)
+        dB[m2:, :m2] = np.eye(m2)
+        return dA, dB
+
+    def with_options(self, **changes) -> PMPProblem:
+        """A copy with some constructor arguments changed (R, sharpness, ...)."""
+        args = dict(
+            dynamics=self.dynamics,
+            bounds=self.bounds,
+            W1=self.W1,
+            W2=self.W2,
+            R=self.R,
+            x0=self.x0,
+            xf=self.xf,
+            final_time=self.final_time,
+            bound_sensitivity=self.bound_sensitivity,
+            sharpness=self.sharpness,
+        )
+        args.update(changes)
+        other = PMPProblem(**args)
+        other.counters = self.counters
+        return other
+
+
+def _softplus(x: np.ndarray) -> np.ndarray:
+    return np.logaddexp(0.0, x)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * x))
+
+
+def smooth_clip(x: np.ndarray, lo: np.ndarray, up: np.ndarray, k: float) -> np.ndarray:
+    """Smooth saturation of ``x`` into [lo, up]: x − sp(k(x−up))/k + sp(k(lo−x))/k."""
+    return x - _softplus(k * (x - up)) / k + _softplus(k * (lo - x)) / k
+
+
+def smooth_clip_weights(x, lo, up, k):
+    """∂/∂lo and ∂/∂up of :func:`smooth_clip` (their sum with ∂/∂x is 1)."""
+    return _sigmoid(k * (lo - x)), _sigmoid(k * (x - up))

@@ -1,0 +1,485 @@
+"""Prescribed base motion and redundancy resolution (paper §2.1, Eq. 1–6, 37–40).
+
+The base coordinates ``q_r`` are fixed in time by holonomic constraints
+``X_z(t)`` (a rest-to-rest quintic of the base point F along a straight
+segment, or of a prismatic track) and, for a differential drive, by the
+nonholonomic rolling constraint ``J_c q̇ = 0`` (Eq. 37), which is integrated
+accurately for the heading θ₀ (not with the paper's Euler step, Eq. 39).
+
+A :class:`BaseMotion` is a callable: ``motion(t)`` returns ``(q_r, v_r, a_r)``
+at a time or an array of times.  The module also provides the augmented
+Jacobian ``J_a = [J; J_z; J_c]`` of Eq. 4 with the joint velocities and
+accelerations of Eq. 5–6, and inverse kinematics of tool boundary points.
+"""
+
+from __future__ import annotations
+
+import logging
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+
+from maxload.errors import InvalidValueError, SingularConfigurationError
+from maxload.robot import Robot
+
+log = logging.getLogger(__name__)
+
+#: Relative and absolute tolerance of the heading integration [1, rad].
+HEADING_RTOL = 1e-12
+HEADING_ATOL = 1e-13
+
+
+def quintic(t: np.ndarray | float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rest-to-rest quintic s(t) = 10τ³ − 15τ⁴ + 6τ⁵, τ = t / duration, held outside [0, T].
+
+    Returns
+    -------
+    s, ds, dds
+        Path parameter [1] and its first and second time derivatives [1/s, 1/s²].
+    """
+    t = np.asarray(t, dtype=float)
+    tau = np.clip(t / duration, 0.0, 1.0)
+    inside = (t >= 0.0) & (t <= duration)
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    ds = np.where(inside, 30.0 * tau**2 * (1.0 - tau) ** 2 / duration, 0.0)
+    dds = np.where(inside, 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / duration**2, 0.0)
+    return s, ds, dds
+
+
+class BaseMotion(ABC):
+    """A prescribed motion of the ``n`` base coordinates ``q_r(t)``."""
+
+    #: number of base coordinates
+    n: int
+    #: duration of the motion [s]
+    duration: float
+
+    @abstractmethod
+    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_r, v_r, a_r)``, each (n,) for a scalar t or (n, N) for N times [m, rad, ...]."""
+
+    @abstractmethod
+    def with_duration(self, duration: float) -> BaseMotion:
+        """The same path travelled in ``duration`` [s] (for minimum-time searches)."""
+
+    def describe(self) -> dict:
+        """JSON-friendly description."""
+        return {"type": type(self).__name__, "duration": self.duration}
+
+
+@dataclass
+class NoBaseMotion(BaseMotion):
+    """A fixed-base manipulator: no base coordinates."""
+
+    duration: float = 1.0
+    n: int = 0
+
+    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        shape = (0, *np.shape(t))
+        z = np.zeros(shape)
+        return z, z.copy(), z.copy()
+
+    def with_duration(self, duration: float) -> NoBaseMotion:
+        return NoBaseMotion(duration)
+
+
+@dataclass
+class QuinticTrack(BaseMotion):
+    """Rest-to-rest quintic of prismatic (or any 1-DoF) base joints from ``start`` to ``end``.
+
+    Parameters
+    ----------
+    start, end : (n,) arrays [m or rad]
+    duration : float [s]
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    duration: float
+    n: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.start = np.atleast_1d(np.asarray(self.start, dtype=float))
+        self.end = np.atleast_1d(np.asarray(self.end, dtype=float))
+        if self.start.shape != self.end.shape or self.start.ndim != 1:
+            raise InvalidValueError("base_motion.end", self.end, f"shape {self.start.shape}")
+        _check_duration(self.duration)
+        self.n = self.start.size
+
+    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, ds, dds = quintic(t, self.duration)
+        d = (self.end - self.start).reshape((-1,) + (1,) * np.ndim(s))
+        q = self.start.reshape(d.shape) + d * s
+        return q, d * ds, d * dds
+
+    def with_duration(self, duration: float) -> QuinticTrack:
+        return QuinticTrack(self.start, self.end, duration)
+
+    def describe(self) -> dict:
+        return {
+            "type": "track",
+            "start": self.start.tolist(),
+            "end": self.end.tolist(),
+            "duration": self.duration,
+        }
+
+
+@dataclass
+class DifferentialDrive(BaseMotion):
+    """Differential-drive base: F on a straight quintic line, heading from Eq. 37.
+
+    The holonomic constraints (Eq. 38) fix ``x_f(t), y_f(t)``: a rest-to-rest
+    quintic along the straight segment ``start → end``.  The rolling constraint
+    (Eq. 37) ``ẋ_f sin θ₀ − ẏ_f cos θ₀ + L₀ θ̇₀ = 0`` gives
+
+        θ̇₀ = (ẏ_f cos θ₀ − ẋ_f sin θ₀) / L₀                         (Eq. 39)
+
+    integrated with ``solve_ivp`` (DOP853, rtol = 1e-12) from ``heading``, and
+
+        θ̈₀ = (ÿ_f cos θ₀ − ẍ_f sin θ₀ − θ̇₀ (ẏ_f sin θ₀ + ẋ_f cos θ₀)) / L₀
+
+    from its time derivative.  ``q_r = [x_f, y_f, θ₀]``.
+
+    Parameters
+    ----------
+    start, end : (2,) [m]
+        Base point F at t = 0 and t = duration.
+    duration : float [s]
+    offset : float [m]
+        L₀, distance from the wheel axle midpoint (base centre of mass) to F.
+    heading : float [rad]
+        θ₀(0).
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    duration: float
+    offset: float = 0.4
+    heading: float = 0.0
+    n: int = field(init=False, default=3)
+
+    def __post_init__(self) -> None:
+        self.start = np.asarray(self.start, dtype=float).reshape(-1)
+        self.end = np.asarray(self.end, dtype=float).reshape(-1)
+        for name, val in (("base_motion.start", self.start), ("base_motion.end", self.end)):
+            if val.shape != (2,) or not np.all(np.isfinite(val)):
+                raise InvalidValueError(name, val.tolist(), "two finite numbers [m]")
+        _check_duration(self.duration)
+        if not (np.isfinite(self.offset) and self.offset > 0):
+            raise InvalidValueError("base_motion.offset", self.offset, "L0 > 0 [m]")
+        self.n = 3
+        d = self.end - self.start
+
+        def rhs(t: float, th: np.ndarray) -> np.ndarray:
+            _, ds, _ = quintic(t, self.duration)
+            xd, yd = d * ds
+            return np.array([(yd * np.cos(th[0]) - xd * np.sin(th[0])) / self.offset])
+
+        sol = solve_ivp(
+            rhs,
+            (0.0, self.duration),
+            [float(self.heading)],
+            method="DOP853",
+            rtol=HEADING_RTOL,
+            atol=HEADING_ATOL,
+            dense_output=True,
+        )
+        if not sol.success:  # pragma: no cover - smooth scalar ODE
+            raise RuntimeError(f"heading integration failed: {sol.message}")
+        self._heading = sol.sol
+        self.final_heading = float(sol.y[0, -1])
+
+    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        s, ds, dds = quintic(t, self.duration)
+        d = self.end - self.start
+        x = self.start[0] + d[0] * s
+        y = self.start[1] + d[1] * s
+        xd, yd = d[0] * ds, d[1] * ds
+        xdd, ydd = d[0] * dds, d[1] * dds
+        tc = np.clip(t, 0.0, self.duration)
+        th = np.asarray(self._heading(tc.reshape(-1)))[0].reshape(t.shape)
+        c, sn = np.cos(th), np.sin(th)
+        thd = (yd * c - xd * sn) / self.offset
+        thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / self.offset
+        return np.stack([x, y, th]), np.stack([xd, yd, thd]), np.stack([xdd, ydd, thdd])
+
+    def constraint_row(self, q_r: np.ndarray) -> np.ndarray:
+        """J_c restricted to the base coordinates: [sin θ₀, −cos θ₀, L₀] (Eq. 37)."""
+        th = float(q_r[2])
+        return np.array([np.sin(th), -np.cos(th), self.offset])
+
+    def with_duration(self, duration: float) -> DifferentialDrive:
+        return DifferentialDrive(self.start, self.end, duration, self.offset, self.heading)
+
+    def describe(self) -> dict:
+        return {
+            "type": "differential-drive",
+            "start": self.start.tolist(),
+            "end": self.end.tolist(),
+            "duration": self.duration,
+            "offset": self.offset,
+            "heading": self.heading,
+            "final_heading": self.final_heading,
+        }
+
+
+@dataclass
+class CallableBaseMotion(BaseMotion):
+    """A user-supplied base motion.
+
+    Parameters
+    ----------
+    function
+        ``function(t) -> (q_r, v_r, a_r)`` for a scalar ``t`` [s], each (n,).
+    n
+        Number of base coordinates.
+    duration
+        Duration [s].
+    """
+
+    function: Callable[[float], tuple[Sequence[float], Sequence[float], Sequence[float]]]
+    n: int
+    duration: float
+
+    def __post_init__(self) -> None:
+        _check_duration(self.duration)
+        out = self.function(0.0)
+        if len(out) != 3 or any(np.shape(o) != (self.n,) for o in out):
+            raise InvalidValueError(
+                "base_motion.function", "its return value", f"three arrays of shape ({self.n},)"
+            )
+
+    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        flat = t.reshape(-1)
+        vals = [tuple(np.asarray(x, dtype=float) for x in self.function(float(ti))) for ti in flat]
+        q, v, a = (np.array([val[k] for val in vals]).T for k in range(3))
+        shape = (self.n, *t.shape)
+        return q.reshape(shape), v.reshape(shape), a.reshape(shape)
+
+    def with_duration(self, duration: float) -> CallableBaseMotion:
+        scale = self.duration / duration
+
+        def scaled(t: float):
+            q, v, a = self.function(t * scale)
+            return q, np.asarray(v) * scale, np.asarray(a) * scale**2
+
+        return CallableBaseMotion(scaled, self.n, duration)
+
+
+def _check_duration(duration: float) -> None:
+    if not (np.isfinite(duration) and duration > 0):
+        raise InvalidValueError("duration", duration, "a final time > 0 [s]")
+
+
+# ----------------------------------------------------------------- Jacobians
+def full_configuration(robot: Robot, q_r: np.ndarray, q_nr: np.ndarray) -> np.ndarray:
+    """Assemble q (nq,) from the base part q_r and the arm part q_nr."""
+    q = np.zeros(robot.nq)
+    q[robot.base_q] = q_r
+    q[robot.arm_q] = q_nr
+    return q
+
+
+def augmented_jacobian(
+    robot: Robot,
+    q: np.ndarray,
+    axes: Sequence[int] = (0, 1, 2),
+    motion: BaseMotion | None = None,
+) -> np.ndarray:
+    """Augmented Jacobian J_a = [J; J_z; J_c] of Eq. 4, (nv, nv).
+
+    ``J`` is the tool's linear-velocity Jacobian restricted to the task
+    ``axes`` (m rows); ``J_z`` selects the holonomically prescribed base
+    coordinates (for a differential drive x_f and y_f; otherwise every base
+    coordinate); ``J_c`` is the rolling constraint of Eq. 37 for a
+    :class:`DifferentialDrive`.
+
+    Raises
+    ------
+    InvalidValueError
+        The rows do not add up to a square matrix.
+    """
+    J = robot.frame_jacobian(q)[list(axes)]
+    rows = [J]
+    nonholonomic = isinstance(motion, DifferentialDrive)
+    nz = robot.n_base - (1 if nonholonomic else 0)
+    Jz = np.zeros((nz, robot.nv))
+    for k in range(nz):
+        Jz[k, robot.base_v[k]] = 1.0
+    rows.append(Jz)
+    if nonholonomic:
+        Jc = np.zeros((1, robot.nv))
+        Jc[0, robot.base_v] = motion.constraint_row(q[robot.base_q])
+        rows.append(Jc)
+    Ja = np.vstack(rows)
+    if Ja.shape[0] != robot.nv:
+        raise InvalidValueError(
+            "axes", list(axes), f"{robot.nv - Ja.shape[0] + len(axes)} task axes for a square J_a"
+        )
+    return Ja
+
+
+def _checked_solve(Ja: np.ndarray, rhs: np.ndarray, q: np.ndarray) -> np.ndarray:
+    cond = np.linalg.cond(Ja)
+    if not np.isfinite(cond) or cond > 1e12:
+        raise SingularConfigurationError(
+            f"augmented Jacobian J_a is singular (condition number {cond:.3g}) at "
+            f"q = {np.array2string(np.asarray(q), precision=4)}"
+        )
+    return np.linalg.solve(Ja, rhs)
+
+
+def joint_velocities(
+    robot: Robot,
+    q: np.ndarray,
+    tool_velocity: np.ndarray,
+    base_velocity: np.ndarray,
+    axes: Sequence[int] = (0, 1, 2),
+    motion: BaseMotion | None = None,
+) -> np.ndarray:
+    """q̇ = J_a⁻¹ [Ẋ; Ẋ_z; 0] (Eq. 5), (nv,).
+
+    Parameters
+    ----------
+    tool_velocity : (m,) [m/s]
+        Ẋ along ``axes``.
+    base_velocity : (nz,) [m/s, rad/s]
+        Ẋ_z, the rates of the holonomically prescribed base coordinates.
+
+    Raises
+    ------
+    SingularConfigurationError
+        J_a is singular at ``q`` (the message names the configuration).
+    """
+    Ja = augmented_jacobian(robot, q, axes, motion)
+    rhs = np.zeros(robot.nv)
+    m = len(axes)
+    rhs[:m] = tool_velocity
+    nz = np.size(base_velocity)
+    rhs[m : m + nz] = base_velocity
+    return _checked_solve(Ja, rhs, q)
+
+
+def joint_accelerations(
+    robot: Robot,
+    q: np.ndarray,
+    qdot: np.ndarray,
+    tool_acceleration: np.ndarray,
+    base_acceleration: np.ndarray,
+    axes: Sequence[int] = (0, 1, 2),
+    motion: BaseMotion | None = None,
+) -> np.ndarray:
+    """q̈ = J_a⁻¹ ([Ẍ; Ẍ_z; 0] − J̇_a q̇) (Eq. 6), (nv,).
+
+    J̇ q̇ of the tool comes from Pinocchio's classical acceleration with q̈ = 0;
+    J̇_z = 0; J̇_c q̇ = θ̇₀ (ẋ_f cos θ₀ + ẏ_f sin θ₀) for the differential drive.
+    """
+    Ja = augmented_jacobian(robot, q, axes, motion)
+    model, data = robot.model, robot.data
+    pin.forwardKinematics(model, data, q, qdot, np.zeros(robot.nv))
+    drift = pin.getFrameClassicalAcceleration(
+        model, data, robot.payload_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    ).linear
+    m = len(axes)
+    rhs = np.zeros(robot.nv)
+    rhs[:m] = np.asarray(tool_acceleration) - drift[list(axes)]
+    nz = np.size(base_acceleration)
+    rhs[m : m + nz] = base_acceleration
+    if isinstance(motion, DifferentialDrive):
+        xd, yd, thd = qdot[robot.base_v]
+        th = q[robot.base_q][2]
+        rhs[-1] = -thd * (xd * np.cos(th) + yd * np.sin(th))
+    return _checked_solve(Ja, rhs, q)
+
+
+# ------------------------------------------------------- inverse kinematics
+@dataclass
+class IKBranch:
+    """Which of several inverse-kinematics solutions to take.
+
+    ``signs`` maps an arm joint name to ``+1`` or ``-1``: the solution whose
+    angle of that joint (wrapped to (−π, π]) has that sign.  Among the
+    remaining solutions the one nearest ``seed`` wins.
+    """
+
+    signs: dict[str, int] = field(default_factory=dict)
+
+
+def wrap_angle(x: np.ndarray) -> np.ndarray:
+    """Wrap angles to (−π, π] [rad]."""
+    return -((-np.asarray(x) + np.pi) % (2 * np.pi) - np.pi)
+
+
+def inverse_kinematics(
+    robot: Robot,
+    q_base: np.ndarray,
+    target: np.ndarray,
+    axes: Sequence[int] = (0, 1, 2),
+    branch: IKBranch | None = None,
+    seed: np.ndarray | None = None,
+    tol: float = 1e-12,
+    restarts: int = 24,
+    rng_seed: int = 0,
+) -> np.ndarray:
+    """Arm angles that put the payload frame at ``target`` with the base at ``q_base``.
+
+    Damped Newton steps on Pinocchio forward kinematics from the seed and
+    from random restarts; every converged solution is collected, the branch
+    filter applied, and the one nearest the seed returned.
+
+    Parameters
+    ----------
+    q_base : (n_base,) [m, rad]
+    target : (len(axes),) [m]
+        Tool position along ``axes`` of the world frame.
+    branch
+        Branch choice (e.g. ``IKBranch({"joint2": +1})`` for elbow-left).
+    seed : (n_arm,) [rad], optional
+
+    Raises
+    ------
+    InvalidValueError
+        No solution reaches the target (out of reach) or none on the branch.
+    """
+    axes = list(axes)
+    target = np.asarray(target, dtype=float)
+    if target.shape != (len(axes),):
+        raise InvalidValueError("target", target.tolist(), f"{len(axes)} coordinates [m]")
+    if robot.n_arm != len(axes):
+        raise InvalidValueError(
+            "axes", axes, f"{robot.n_arm} task axes (one per arm joint) for a square problem"
+        )
+    rng = np.random.default_rng(rng_seed)
+    seeds = [np.zeros(robot.n_arm) if seed is None else np.asarray(seed, dtype=float)]
+    seeds += [rng.uniform(-np.pi, np.pi, robot.n_arm) for _ in range(restarts)]
+    solutions: list[np.ndarray] = []
+    for s in seeds:
+        qa = s.copy()
+        for _ in range(100):
+            q = full_configuration(robot, q_base, qa)
+            err = target - robot.frame_position(q)[axes]
+            if err @ err < tol**2:
+                solutions.append(wrap_angle(qa))
+                break
+            J = robot.frame_jacobian(q)[axes][:, robot.arm_v]
+            lam = 1e-6 + 1e-3 * float(err @ err)
+            step = np.linalg.solve(J.T @ J + lam * np.eye(robot.n_arm), J.T @ err)
+            qa = qa + step
+    if not solutions:
+        raise InvalidValueError(
+            "tool point", target.tolist(), f"a point the arm can reach with the base at {q_base}"
+        )
+    if branch is not None:
+        for joint, sign in branch.signs.items():
+            k = robot.arm_joints.index(joint)
+            solutions = [s for s in solutions if np.sign(s[k]) == sign]
+        if not solutions:
+            raise InvalidValueError("branch", branch.signs, "a branch with a solution")
+    ref = seeds[0]
+    return min(solutions, key=lambda s: float(np.linalg.norm(wrap_angle(s - ref))))

@@ -1,0 +1,646 @@
+"""Tasks: one validated description of a maximum-payload problem (paper §5), from TOML.
+
+A task names the robot (a bundled name or a URDF path), the payload frame,
+the prescribed base motion and its nonholonomic model, the arm's boundary
+conditions (joint values, or tool points solved by inverse kinematics), the
+actuator constants, the weights W₁, W₂, R of Eq. 26, W_p, W_v, ε of Eq. 33,
+the final time and the search settings.  Every field is checked on loading
+and a wrong one raises :class:`~maxload.errors.TaskError` naming it.
+
+Example (the bundled ``wheeled-2link`` task)::
+
+    name = "wheeled-2link"
+    final_time = 1.9
+    [robot]
+    name = "wheeled-2link"
+    [base_motion]
+    type = "differential-drive"
+    start = [0.75, 0.2]
+    end = [1.6, 0.5]
+    offset = 0.4
+    [boundary]
+    q0 = [1.554, 1.998]
+    qf = [-0.858, 1.09]
+    [actuators]
+    k1 = [34.67, 12.21]
+    k2 = [6.45, 2.4]
+    [cost]
+    W1 = [0, 0]
+    W2 = [0.01, 0.01]
+    R = [1e-5, 1e-5]
+    [search]
+    payload_min = 2.0
+    accuracy = 0.1
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from maxload.actuators import DCMotorBounds
+from maxload.dynamics import ReducedDynamics
+from maxload.errors import MaxloadError, TaskError, UnknownNameError
+from maxload.pmp import PMPProblem
+from maxload.redundancy import (
+    BaseMotion,
+    DifferentialDrive,
+    IKBranch,
+    NoBaseMotion,
+    QuinticTrack,
+    full_configuration,
+    inverse_kinematics,
+)
+from maxload.robot import BUNDLED_ROBOTS, Robot, load_robot
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+_TOP_KEYS = {
+    "name",
+    "description",
+    "final_time",
+    "robot",
+    "base_motion",
+    "boundary",
+    "actuators",
+    "base_actuators",
+    "cost",
+    "accuracy",
+    "search",
+    "solver",
+}
+
+
+def bundled_tasks() -> dict[str, str]:
+    """Bundled task names → their one-line descriptions."""
+    out = {}
+    for entry in sorted(resources.files("maxload.tasks").iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            out[entry.name[:-5]] = str(data.get("description", ""))
+    return out
+
+
+# ------------------------------------------------------------ field readers
+class _Reader:
+    """Typed access to a TOML table with errors that name the dotted field."""
+
+    def __init__(self, table: Any, prefix: str, source: str | None) -> None:
+        if not isinstance(table, dict):
+            raise TaskError(
+                prefix or "task", f"expected a table, got {type(table).__name__}", source
+            )
+        self.table = table
+        self.prefix = prefix
+        self.source = source
+        self.used: set[str] = set()
+
+    def name(self, key: str) -> str:
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def err(self, key: str, msg: str) -> TaskError:
+        return TaskError(self.name(key), msg, self.source)
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def get(self, key: str, default: Any = ..., kind: str = "any") -> Any:
+        self.used.add(key)
+        if key not in self.table:
+            if default is ...:
+                raise self.err(key, "missing (required)")
+            return default
+        return self.table[key]
+
+    def number(
+        self, key: str, default: Any = ..., minimum: float | None = None, strict: bool = False
+    ) -> float:
+        val = self.get(key, default)
+        if val is None:
+            return val
+        if isinstance(val, bool) or not isinstance(val, int | float):
+            raise self.err(key, f"expected a number, got {type(val).__name__} {val!r}")
+        val = float(val)
+        if not math.isfinite(val):
+            raise self.err(key, f"expected a finite number, got {val}")
+        if minimum is not None and (val < minimum or (strict and val == minimum)):
+            op = ">" if strict else "≥"
+            raise self.err(key, f"expected a number {op} {minimum:g}, got {val:g}")
+        return val
+
+    def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
+        val = self.get(key, default)
+        if isinstance(val, bool) or not isinstance(val, int):
+            raise self.err(key, f"expected an integer, got {type(val).__name__} {val!r}")
+        if val < minimum:
+            raise self.err(key, f"expected an integer ≥ {minimum}, got {val}")
+        return int(val)
+
+    def string(self, key: str, default: Any = ...) -> str:
+        val = self.get(key, default)
+        if val is None:
+            return val
+        if not isinstance(val, str):
+            raise self.err(key, f"expected a string, got {type(val).__name__} {val!r}")
+        return val
+
+    def boolean(self, key: str, default: Any = ...) -> bool:
+        val = self.get(key, default)
+        if not isinstance(val, bool):
+            raise self.err(key, f"expected true or false, got {val!r}")
+        return val
+
+    def vector(
+        self,
+        key: str,
+        n: int | None = None,
+        default: Any = ...,
+        minimum: float | None = None,
+        strict: bool = False,
+    ) -> np.ndarray | None:
+        val = self.get(key, default)
+        if val is None:
+            return None
+        if isinstance(val, int | float) and not isinstance(val, bool) and n is not None:
+            val = [val] * n
+        if not isinstance(val, list) or not all(
+            isinstance(x, int | float) and not isinstance(x, bool) for x in val
+        ):
+            raise self.err(key, f"expected a list of numbers, got {val!r}")
+        arr = np.asarray(val, dtype=float)
+        if n is not None and arr.size != n:
+            raise self.err(key, f"expected {n} numbers, got {arr.size}")
+        if not np.all(np.isfinite(arr)):
+            raise self.err(key, "expected finite numbers")
+        if minimum is not None and (np.any(arr < minimum) or (strict and np.any(arr == minimum))):
+            op = ">" if strict else "≥"
+            raise self.err(key, f"expected numbers {op} {minimum:g}, got {val!r}")
+        return arr
+
+    def matrix(self, key: str, n: int, default: Any = ...) -> np.ndarray:
+        """A weight: a number (times identity), n diagonal entries or an n×n matrix."""
+        val = self.get(key, default)
+        if isinstance(val, int | float) and not isinstance(val, bool):
+            arr = np.eye(n) * float(val)
+        elif isinstance(val, list) and val and all(isinstance(r, list) for r in val):
+            try:
+                arr = np.asarray(val, dtype=float)
+            except (TypeError, ValueError):
+                raise self.err(key, "expected a matrix of numbers") from None
+            if arr.shape != (n, n):
+                raise self.err(key, f"expected an {n}×{n} matrix, got shape {arr.shape}")
+        else:
+            arr = np.diag(self.vector(key, n, default))
+        if not np.all(np.isfinite(arr)):
+            raise self.err(key, "expected finite numbers")
+        if not np.allclose(arr, arr.T):
+            raise self.err(key, "expected a symmetric matrix")
+        return arr
+
+    def table_of(self, key: str, required: bool = False) -> _Reader | None:
+        val = self.get(key, ... if required else None)
+        if val is None:
+            return None
+        return _Reader(val, self.name(key), self.source)
+
+    def check_unknown(self, allowed: set[str]) -> None:
+        extra = sorted(set(self.table) - allowed)
+        if extra:
+            raise self.err(extra[0], f"unknown field; expected one of {sorted(allowed)}")
+
+
+# ----------------------------------------------------------------- the task
+@dataclass(frozen=True)
+class Accuracy:
+    """Eq. 33 settings: weights W_p, W_v (m,) and tolerance ε."""
+
+    Wp: np.ndarray
+    Wv: np.ndarray
+    epsilon: float = 1e-4
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """Settings of the Fig. 1 search.
+
+    Attributes
+    ----------
+    payload_min : float [kg]
+        m_p,min, the first payload tried.
+    accuracy : float [kg]
+        e, the width of the final feasible/infeasible bracket.
+    step : float [kg]
+        First jump of the payload.
+    payload_max : float [kg]
+        Give up growing beyond this.
+    final_time_max : float or None [s]
+        t_f,max of the minimum-time search (default: the task's t_f).
+    time_accuracy, time_step : float [s]
+        Bracket width and first jump of the minimum-time search.
+    """
+
+    payload_min: float = 0.0
+    accuracy: float = 0.1
+    step: float = 2.0
+    payload_max: float = 1000.0
+    final_time_max: float | None = None
+    time_accuracy: float = 0.005
+    time_step: float = 0.1
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """solve_bvp settings: tolerance, node limit, costate option."""
+
+    tol: float = 1e-3
+    max_nodes: int = 5_000
+    bound_sensitivity: bool = True
+
+
+@dataclass
+class Task:
+    """A maximum-payload task (see the module docstring for the TOML form).
+
+    Attributes
+    ----------
+    robot : Robot
+        The robot (its payload is set per solve).
+    base_motion : BaseMotion
+    x0, xf : (2m,) [rad, rad/s]
+        Arm boundary states [q_nr, v_nr] at t = 0 and t_f.
+    actuators : DCMotorBounds
+        Arm torque bounds (the TPBVP's controls).
+    base_actuators : DCMotorBounds or None
+        Bounds of the base drive (not a control; checked along the motion).
+    W1, W2, R : (m, m)
+    accuracy : Accuracy
+    final_time : float [s]
+    search : SearchSettings
+    solver : SolverSettings
+    """
+
+    name: str
+    description: str
+    robot: Robot
+    base_motion: BaseMotion
+    x0: np.ndarray
+    xf: np.ndarray
+    actuators: DCMotorBounds
+    W1: np.ndarray
+    W2: np.ndarray
+    R: np.ndarray
+    accuracy: Accuracy
+    final_time: float
+    search: SearchSettings = field(default_factory=SearchSettings)
+    solver: SolverSettings = field(default_factory=SolverSettings)
+    base_actuators: DCMotorBounds | None = None
+    source: str | None = None
+    document: dict = field(default_factory=dict)
+    tool_points: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def m(self) -> int:
+        """Number of arm joints (controls)."""
+        return self.robot.n_arm
+
+    def dynamics(self, final_time: float | None = None) -> ReducedDynamics:
+        """Reduced dynamics along the base motion (re-timed to ``final_time``)."""
+        motion = self.base_motion
+        if final_time is not None and abs(final_time - motion.duration) > 1e-15:
+            motion = motion.with_duration(final_time)
+        return ReducedDynamics(self.robot, motion)
+
+    def problem(
+        self, payload: float, final_time: float | None = None, bounds: bool = True, **options
+    ) -> PMPProblem:
+        """The PMP problem at a payload [kg] (and optionally another t_f [s])."""
+        self.robot.set_payload(payload)
+        tf = self.final_time if final_time is None else float(final_time)
+        return PMPProblem(
+            self.dynamics(tf),
+            self.actuators if bounds else None,
+            self.W1,
+            self.W2,
+            self.R,
+            self.x0,
+            self.xf,
+            tf,
+            bound_sensitivity=options.pop("bound_sensitivity", self.solver.bound_sensitivity),
+            **options,
+        )
+
+    def with_final_time(self, final_time: float) -> Task:
+        """A copy with another t_f (base motion re-timed), sharing the robot."""
+        return replace(
+            self,
+            final_time=float(final_time),
+            base_motion=self.base_motion.with_duration(final_time),
+        )
+
+    def describe(self) -> dict:
+        """JSON-friendly summary of the task."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "source": self.source,
+            "robot": self.robot.name,
+            "arm_joints": list(self.robot.arm_joints),
+            "base_joints": list(self.robot.base_joints),
+            "gravity": self.robot.gravity_vector.tolist(),
+            "final_time": self.final_time,
+            "base_motion": self.base_motion.describe(),
+            "x0": self.x0.tolist(),
+            "xf": self.xf.tolist(),
+            "actuators": self.actuators.to_dict(),
+            "base_actuators": None
+            if self.base_actuators is None
+            else self.base_actuators.to_dict(),
+            "W1": np.diag(self.W1).tolist(),
+            "W2": np.diag(self.W2).tolist(),
+            "R": np.diag(self.R).tolist(),
+            "epsilon": self.accuracy.epsilon,
+            "search": {k: getattr(self.search, k) for k in self.search.__dataclass_fields__},
+        }
+
+
+# ------------------------------------------------------------------ loading
+def load_task(name_or_path: str | Path) -> Task:
+    """Load a bundled task by name, or a task from a ``.toml`` file.
+
+    Raises
+    ------
+    UnknownNameError
+        Neither a bundled name nor an existing file (lists the bundled tasks).
+    TaskError
+        Unreadable TOML, or a field missing, mistyped or inconsistent (names it).
+    """
+    text: str
+    source: str
+    s = str(name_or_path)
+    bundled = bundled_tasks()
+    base_dir: Path | None = None
+    if s in bundled:
+        text = resources.files("maxload.tasks").joinpath(f"{s}.toml").read_text("utf-8")
+        source = s
+    else:
+        p = Path(s)
+        if not p.is_file():
+            if p.suffix == ".toml" or "/" in s:
+                raise TaskError("task", f"file not found: {s}")
+            raise UnknownNameError("task", s, bundled)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise TaskError("task", f"cannot read {s}: {exc}") from None
+        source = str(p)
+        base_dir = p.parent
+    return task_from_toml(text, source=source, base_dir=base_dir)
+
+
+def task_from_toml(text: str, source: str = "<string>", base_dir: Path | None = None) -> Task:
+    """Parse and validate a task from TOML text; see :func:`load_task`."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TaskError("toml", f"not valid TOML ({exc})", source) from None
+    return task_from_dict(doc, source=source, base_dir=base_dir)
+
+
+def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = None) -> Task:
+    """Validate a task given as a (TOML-like) dictionary; see :func:`load_task`."""
+    top = _Reader(doc, "", source)
+    top.check_unknown(_TOP_KEYS)
+    name = top.string("name", "task")
+    description = top.string("description", "")
+    final_time = top.number("final_time", minimum=0.0, strict=True)
+
+    # robot
+    rt = top.table_of("robot", required=True)
+    rt.check_unknown({"name", "urdf", "payload_frame", "base_joints", "gravity"})
+    gravity = rt.vector("gravity", 3, default=[0.0, 0.0, -9.81])
+    rname = rt.string("name", None)
+    urdf = rt.string("urdf", None)
+    if (rname is None) == (urdf is None):
+        raise rt.err("name", "give exactly one of robot.name (bundled) or robot.urdf (a path)")
+    try:
+        if rname is not None:
+            if rname not in BUNDLED_ROBOTS:
+                raise UnknownNameError("robot", rname, BUNDLED_ROBOTS)
+            robot = load_robot(rname)
+            if rt.has("payload_frame") or rt.has("base_joints"):
+                frame = rt.string("payload_frame", robot.payload_frame)
+                bj = rt.get("base_joints", list(robot.base_joints))
+                robot = Robot(
+                    robot.model,
+                    payload_frame=frame,
+                    base_joints=_names(rt, bj),
+                    urdf_xml=robot.urdf_xml,
+                    urdf_path=robot.urdf_path,
+                    name=rname,
+                )
+        else:
+            path = Path(urdf)
+            if not path.is_absolute() and base_dir is not None:
+                path = base_dir / path
+            robot = Robot.from_urdf(
+                path,
+                payload_frame=rt.string("payload_frame", "tool"),
+                base_joints=_names(rt, rt.get("base_joints", [])),
+            )
+    except TaskError:
+        raise
+    except MaxloadError as exc:
+        raise TaskError("robot", str(exc), source) from None
+    robot.set_gravity(gravity)
+    m = robot.n_arm
+
+    # base motion
+    motion = _base_motion(top.table_of("base_motion"), robot, final_time)
+
+    # boundary conditions
+    bt = top.table_of("boundary", required=True)
+    bt.check_unknown({"q0", "qf", "v0", "vf", "tool0", "toolf", "axes", "branch", "seed"})
+    v0 = bt.vector("v0", m, default=[0.0] * m)
+    vf = bt.vector("vf", m, default=[0.0] * m)
+    tool_points = None
+    if bt.has("q0") or bt.has("qf"):
+        if bt.has("tool0") or bt.has("toolf"):
+            raise bt.err("q0", "give joint values (q0, qf) or tool points (tool0, toolf), not both")
+        q0 = bt.vector("q0", m)
+        qf = bt.vector("qf", m)
+    else:
+        axes_names = bt.get("axes", ["x", "y", "z"][:m])
+        if not isinstance(axes_names, list) or not all(a in _AXES for a in axes_names):
+            raise bt.err("axes", f"expected a list drawn from 'x', 'y', 'z', got {axes_names!r}")
+        if len(axes_names) != m:
+            raise bt.err("axes", f"expected {m} axes (one per arm joint), got {len(axes_names)}")
+        axes = [_AXES[a] for a in axes_names]
+        p0 = bt.vector("tool0", m)
+        pf = bt.vector("toolf", m)
+        branch_tab = bt.get("branch", {})
+        if not isinstance(branch_tab, dict) or not all(
+            k in robot.arm_joints and v in (1, -1) for k, v in branch_tab.items()
+        ):
+            raise bt.err(
+                "branch",
+                f"expected a table arm-joint = 1 or -1 (joints: "
+                f"{list(robot.arm_joints)}), got {branch_tab!r}",
+            )
+        branch = IKBranch(dict(branch_tab))
+        seed = bt.vector("seed", m, default=None)
+        qr0 = motion(0.0)[0]
+        qrf = motion(motion.duration)[0]
+        try:
+            q0 = inverse_kinematics(robot, qr0, p0, axes, branch, seed)
+            qf = inverse_kinematics(robot, qrf, pf, axes, branch, q0 if seed is None else seed)
+        except MaxloadError as exc:
+            raise TaskError("boundary", str(exc), source) from None
+        tool_points = (p0, pf)
+    x0 = np.concatenate([q0, v0])
+    xf = np.concatenate([qf, vf])
+
+    # actuators
+    actuators = _actuators(top.table_of("actuators", required=True), m)
+    bat = top.table_of("base_actuators")
+    base_act = _actuators(bat, robot.n_base) if bat is not None else None
+
+    # cost
+    ct = top.table_of("cost", required=True)
+    ct.check_unknown({"W1", "W2", "R"})
+    W1 = ct.matrix("W1", m, default=0.0)
+    W2 = ct.matrix("W2", m, default=0.0)
+    R = ct.matrix("R", m)
+    for key, W, pd in (("W1", W1, False), ("W2", W2, False), ("R", R, True)):
+        eig = np.linalg.eigvalsh(W)
+        if (pd and eig.min() <= 0) or eig.min() < -1e-12:
+            raise ct.err(
+                key,
+                "expected a positive "
+                + ("definite" if pd else "semidefinite")
+                + f" weight, eigenvalues {eig.tolist()}",
+            )
+
+    # accuracy
+    at = top.table_of("accuracy") or _Reader({}, "accuracy", source)
+    at.check_unknown({"Wp", "Wv", "epsilon"})
+    accuracy = Accuracy(
+        Wp=at.vector("Wp", m, default=[1.0] * m, minimum=0.0),
+        Wv=at.vector("Wv", m, default=[1.0] * m, minimum=0.0),
+        epsilon=at.number("epsilon", 1e-4, minimum=0.0, strict=True),
+    )
+
+    # search
+    st = top.table_of("search") or _Reader({}, "search", source)
+    st.check_unknown(set(SearchSettings.__dataclass_fields__))
+    d = SearchSettings()
+    search = SearchSettings(
+        payload_min=st.number("payload_min", d.payload_min, minimum=0.0),
+        accuracy=st.number("accuracy", d.accuracy, minimum=0.0, strict=True),
+        step=st.number("step", d.step, minimum=0.0, strict=True),
+        payload_max=st.number("payload_max", d.payload_max, minimum=0.0, strict=True),
+        final_time_max=st.number("final_time_max", None, minimum=0.0, strict=True),
+        time_accuracy=st.number("time_accuracy", d.time_accuracy, minimum=0.0, strict=True),
+        time_step=st.number("time_step", d.time_step, minimum=0.0, strict=True),
+    )
+    if search.payload_max <= search.payload_min:
+        raise st.err("payload_max", "expected payload_max > payload_min")
+
+    sv = top.table_of("solver") or _Reader({}, "solver", source)
+    sv.check_unknown(set(SolverSettings.__dataclass_fields__))
+    ds = SolverSettings()
+    solver = SolverSettings(
+        tol=sv.number("tol", ds.tol, minimum=0.0, strict=True),
+        max_nodes=sv.integer("max_nodes", ds.max_nodes, minimum=10),
+        bound_sensitivity=sv.boolean("bound_sensitivity", ds.bound_sensitivity),
+    )
+    return Task(
+        name=name,
+        description=description,
+        robot=robot,
+        base_motion=motion,
+        x0=x0,
+        xf=xf,
+        actuators=actuators,
+        base_actuators=base_act,
+        W1=W1,
+        W2=W2,
+        R=R,
+        accuracy=accuracy,
+        final_time=final_time,
+        search=search,
+        solver=solver,
+        source=source,
+        document=copy.deepcopy(doc),
+        tool_points=tool_points,
+    )
+
+
+def _names(reader: _Reader, val: Any) -> list[str]:
+    if not isinstance(val, list) or not all(isinstance(x, str) for x in val):
+        raise reader.err("base_joints", f"expected a list of joint names, got {val!r}")
+    return val
+
+
+def _base_motion(bt: _Reader | None, robot: Robot, final_time: float) -> BaseMotion:
+    if bt is None:
+        if robot.n_base:
+            raise TaskError(
+                "base_motion", f"missing (the robot has base joints {list(robot.base_joints)})"
+            )
+        return NoBaseMotion(final_time)
+    kind = bt.string("type")
+    kinds = {"none", "track", "differential-drive"}
+    if kind not in kinds:
+        raise bt.err("type", f"expected one of {sorted(kinds)}, got {kind!r}")
+    if kind == "none":
+        bt.check_unknown({"type"})
+        if robot.n_base:
+            raise bt.err("type", f"'none' but the robot has base joints {list(robot.base_joints)}")
+        return NoBaseMotion(final_time)
+    if kind == "track":
+        bt.check_unknown({"type", "start", "end"})
+        n = robot.n_base
+        if n == 0:
+            raise bt.err("type", "'track' needs base joints on the robot")
+        return QuinticTrack(bt.vector("start", n), bt.vector("end", n), final_time)
+    bt.check_unknown({"type", "start", "end", "offset", "heading"})
+    if robot.n_base != 3:
+        raise bt.err(
+            "type",
+            "'differential-drive' needs three base joints [x_f, y_f, theta_0], "
+            f"the robot has {list(robot.base_joints)}",
+        )
+    return DifferentialDrive(
+        bt.vector("start", 2),
+        bt.vector("end", 2),
+        final_time,
+        offset=bt.number("offset", minimum=0.0, strict=True),
+        heading=bt.number("heading", 0.0),
+    )
+
+
+def _actuators(at: _Reader, n: int) -> DCMotorBounds:
+    at.check_unknown({"k1", "k2", "stall_torque", "no_load_speed", "bound"})
+    if at.has("k1"):
+        return DCMotorBounds(
+            at.vector("k1", n, minimum=0.0, strict=True), at.vector("k2", n, minimum=0.0)
+        )
+    if at.has("stall_torque"):
+        return DCMotorBounds.from_stall(
+            at.vector("stall_torque", n, minimum=0.0, strict=True),
+            at.vector("no_load_speed", n, minimum=0.0, strict=True),
+        )
+    if at.has("bound"):
+        return DCMotorBounds.constant(at.vector("bound", n, minimum=0.0, strict=True))
+    raise at.err("k1", "missing: give k1 and k2, stall_torque and no_load_speed, or bound")
+
+
+def configuration(task: Task, t: float, q_nr: np.ndarray) -> np.ndarray:
+    """Full configuration q at time t [s] for arm angles q_nr."""
+    return full_configuration(task.robot, task.base_motion(t)[0], q_nr)
