@@ -14,10 +14,12 @@ final state); the boundary conditions are met to
 solve_bvp reports success *and* the Eq. 33 final-state error is ≤ ε.
 
 Warm starts: pass a previous :class:`TPBVPResult` (or a ``(t, y)`` pair) as
-``guess``; its mesh and its state–costate trajectory seed the solver.  When no
-guess is given, or the warm start fails, a continuation runs: the problem is
-solved first with a larger control weight R (smoother, less saturated), and R
-is lowered towards the task's value, each stage warm-started from the last.
+``guess``; its mesh and its state–costate trajectory seed the solver.  Without
+a guess the solver starts from a rest-to-rest quintic between the boundary
+states with zero costates (the paper's ψ(0) = 0).  When that first attempt
+fails (and ``continuation`` is on), a continuation runs: the problem is solved
+first with a larger control weight R (smoother, less saturated), and R is
+lowered towards the task's value, each stage warm-started from the last.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ BVP_TOLERANCE = 1e-3
 #: Tolerance on the boundary-condition residuals [rad, rad/s].
 BC_TOLERANCE = 1e-9
 #: Largest mesh solve_bvp may build [nodes].
-MAX_NODES = 5_000
+MAX_NODES = 2_500
 #: Nodes of the default initial mesh.
 INITIAL_NODES = 41
 #: Factors by which R is raised at the start of a continuation.
@@ -209,6 +211,24 @@ def _run(
         )
 
 
+def coarsen_guess(raw, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """A warm start from a previous solution on at most ``nodes`` mesh points.
+
+    solve_bvp only refines meshes; handing it the previous (dense) mesh makes
+    meshes grow from probe to probe.  The previous solution's interpolant is
+    evaluated on a coarser mesh that keeps its node density profile (every
+    k-th node), and solve_bvp refines where the new solution needs it.
+    """
+    t = raw.x
+    if t.size <= nodes:
+        return t, raw.y
+    k = int(np.ceil(t.size / nodes))
+    tc = t[::k]
+    if tc[-1] != t[-1]:
+        tc = np.append(tc, t[-1])
+    return tc, raw.sol(tc)
+
+
 def rescale_guess(
     guess: tuple[np.ndarray, np.ndarray], final_time: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -257,10 +277,21 @@ def solve_problem(
         )
         return res, ok
 
-    if guess is not None:
-        res, ok = attempt(problem, guess[0], guess[1], "warm start", 1.0)
-        if ok or not continuation:
-            return res, attempts
+    cold = guess is None
+    if cold:
+        guess = initial_guess(problem)
+    res, ok = attempt(problem, guess[0], guess[1], "cold start" if cold else "warm start", 1.0)
+    if ok or not continuation:
+        return res, attempts
+    t, y = guess
+    for factor in R_CONTINUATION:
+        # costates are scaled by mean(diag R) (see maxload.pmp), so a stage's
+        # solution is a good guess for the next, smaller R
+        prob = problem if factor == 1.0 else problem.with_options(R=problem.R * factor)
+        res, ok = attempt(prob, t, y, "continuation", factor)
+        if ok:
+            t, y = res.x, res.y
+    return res, attempts
     if guess is None:
         guess = initial_guess(problem)
     elif not continuation:  # pragma: no cover
@@ -322,7 +353,7 @@ def solve_tpbvp(
     max_nodes = task.solver.max_nodes if max_nodes is None else max_nodes
     g = None
     if isinstance(guess, TPBVPResult):
-        g = guess.scaled_guess
+        g = coarsen_guess(guess.raw, task.solver.warm_nodes)
         if abs(g[0][-1] - problem.final_time) > 1e-12:
             g = rescale_guess(g, problem.final_time)
     elif guess is not None:

@@ -43,6 +43,10 @@ from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
 
 
+#: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
+FD_STEP = 1e-7
+
+
 def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive: bool):
     arr = np.asarray(w, dtype=float)
     if arr.ndim == 0:
@@ -207,47 +211,28 @@ class PMPProblem:
     def jac(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """∂(dy/dt)/∂y at N nodes, (4m, 4m, N).
 
-        Costate columns are analytic (the right-hand side is linear in p
-        except through the control law, whose derivative is known); state
-        columns are forward differences of the analytic first derivatives
-        (2m extra evaluations of the RNEA derivatives per node).
+        The right-hand side is built from the analytic first derivatives of
+        the dynamics (RNEA derivatives); its Jacobian needs their derivatives
+        in turn.  Columns of q, v and p₂ are forward differences of the
+        analytic right-hand side, vectorised over the nodes (3m evaluations;
+        p₂ enters the first derivatives through the control, hence through the
+        acceleration at which ∂τ/∂q is taken); the p₁ columns are exact
+        (dy/dt is linear in p₁: ∂ṗ₂/∂p₁ = −I).
         """
         self.counters["jac"] += 1
         t = np.atleast_1d(t)
         m = self.m
         n = 4 * m
         N = t.size
-        q, v, p1, p2, ev, law = self._evaluate(t, y)
-        f0 = self._rhs_from(q, v, p1, p2, ev, law)
+        f0 = self._rhs_from(*self._evaluate(t, y))
         J = np.zeros((n, n, N))
-        # --- state columns by forward differences
-        for j in range(2 * m):
-            h = 1e-7 * np.maximum(1.0, np.abs(y[j]))
+        for j in (*range(2 * m), *range(3 * m, 4 * m)):
+            h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
             yp = y.copy()
             yp[j] += h
             fp = self._rhs_from(*self._evaluate(t, yp))
             J[:, j, :] = (fp - f0) / h
-        # --- costate columns, analytic
-        Z = ev.Z  # (N, m, m)
-        if self.sharpness is None:
-            dudf = (~law.saturated).astype(float)  # ∂u/∂u_free
-        else:
-            w_lo, w_up = smooth_clip_weights(law.u_free, law.lower, law.upper, self.sharpness)
-            dudf = 1.0 - w_lo - w_up
-        # ∂u_free/∂p₂ = −R⁻¹ Zᵀ  (N, m, m)
-        dufree_dp2 = -np.einsum("ij,klj->kil", self._Rinv, Z)
-        du_dp2 = dudf.T[:, :, None] * dufree_dp2  # (N, m, m)
-        dv_dp2 = np.einsum("kij,kjl->kil", Z, du_dp2)  # ∂a/∂p₂
-        J[m : 2 * m, 3 * m :, :] = np.moveaxis(dv_dp2, 0, -1)
-        J[2 * m : 3 * m, 3 * m :, :] = -np.moveaxis(np.transpose(ev.da_dq, (0, 2, 1)), 0, -1)
         J[3 * m :, 2 * m : 3 * m, :] = -np.eye(m)[:, :, None]
-        dp2_dp2 = -np.transpose(ev.da_dv, (0, 2, 1))
-        if self.bounds is not None and self.bound_sensitivity:
-            dudv = self._dudv(law)  # (m, N)
-            # g = R u + Zᵀ p₂ ; ∂g/∂p₂ = R ∂u/∂p₂ + Zᵀ
-            dg_dp2 = np.einsum("ij,kjl->kil", self._R, du_dp2) + np.transpose(Z, (0, 2, 1))
-            dp2_dp2 = dp2_dp2 - dudv.T[:, :, None] * dg_dp2
-        J[3 * m :, 3 * m :, :] = np.moveaxis(dp2_dp2, 0, -1)
         return J
 
     # ------------------------------------------------------------------- BCs

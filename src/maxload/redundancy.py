@@ -194,6 +194,8 @@ class DifferentialDrive(BaseMotion):
         self.final_heading = float(sol.y[0, -1])
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if np.ndim(t) == 0:
+            return self._scalar(float(t))
         t = np.asarray(t, dtype=float)
         s, ds, dds = quintic(t, self.duration)
         d = self.end - self.start
@@ -207,6 +209,26 @@ class DifferentialDrive(BaseMotion):
         thd = (yd * c - xd * sn) / self.offset
         thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / self.offset
         return np.stack([x, y, th]), np.stack([xd, yd, thd]), np.stack([xdd, ydd, thdd])
+
+    def _scalar(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fast path of ``__call__`` for one time (forward simulations call it per step)."""
+        T = self.duration
+        tau = min(max(t / T, 0.0), 1.0)
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        inside = 0.0 <= t <= T
+        ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T if inside else 0.0
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2 if inside else 0.0
+        dx, dy = self.end - self.start
+        th = float(self._heading(min(max(t, 0.0), T))[0])
+        c, sn = np.cos(th), np.sin(th)
+        xd, yd, xdd, ydd = dx * ds, dy * ds, dx * dds, dy * dds
+        thd = (yd * c - xd * sn) / self.offset
+        thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / self.offset
+        return (
+            np.array([self.start[0] + dx * s, self.start[1] + dy * s, th]),
+            np.array([xd, yd, thd]),
+            np.array([xdd, ydd, thdd]),
+        )
 
     def constraint_row(self, q_r: np.ndarray) -> np.ndarray:
         """J_c restricted to the base coordinates: [sin θ₀, −cos θ₀, L₀] (Eq. 37)."""

@@ -54,6 +54,8 @@ class Probe:
     verification : dict or None
     base_bound_ratio : float or None
         Largest |base force| / available force along the motion.
+    warm_start : float or None
+        Payload [kg] (or final time [s]) of the solution the probe was warm-started from.
     """
 
     value: float
@@ -66,6 +68,7 @@ class Probe:
     verification: dict | None = None
     base_bound_ratio: float | None = None
     message: str = ""
+    warm_start: float | None = None
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -202,6 +205,9 @@ def evaluate_probe(
         verification=None if ver is None else ver.to_dict(),
         base_bound_ratio=ratio,
         message=msg,
+        warm_start=None if guess is None else float(
+            guess.payload if final_time is None else guess.final_time
+        ),
     )
     return probe, sol, ver
 
@@ -320,7 +326,8 @@ def max_payload(
     Returns
     -------
     PayloadResult
-        Its ``bracket`` (feasible, infeasible) is narrower than 2e.
+        Its ``bracket`` (feasible, infeasible) is narrower than 2e, and its
+        infeasible end failed when warm-started from the feasible end's solution.
     """
     s = task.search
     mp_min = s.payload_min if payload_min is None else float(payload_min)
@@ -329,85 +336,83 @@ def max_payload(
     mp_max = s.payload_max if payload_max is None else float(payload_max)
     t0 = time.perf_counter()
     probes: list[Probe] = []
-    done = {round(p.value, 12): p for p in (history or [])}
+    done = {(round(p.value, 12), p.warm_start): p for p in (history or [])}
     best: float | None = None
     best_sol: TPBVPResult | None = None
     best_ver: Verification | None = None
-    fail: float = np.inf
-    guess: TPBVPResult | None = None
+    failures: dict[float, float | None] = {}  # failed payload -> payload it was warm-started from
+
+    def fail() -> float:
+        above = [f for f in failures if best is None or f > best]
+        return min(above) if above else np.inf
 
     def probe_at(mp: float) -> bool:
-        nonlocal best, best_sol, best_ver, fail, guess
-        key = round(mp, 12)
+        nonlocal best, best_sol, best_ver
+        ws = None if best_sol is None and best is None else best
+        key = (round(mp, 12), None if ws is None else float(ws))
         if key in done:
             p = done[key]
-            probes.append(p)
-            if p.feasible:
-                best = mp
-            else:
-                fail = min(fail, mp)
-            if callback:
-                callback(p, (best if best is not None else np.nan, fail))
-            return p.feasible
-        p, sol, ver = evaluate_probe(task, mp, guess)
-        probes.append(p)
-        log.info("probe m_p = %.4g kg: %s (%.2f s)", mp, p.outcome, p.time)
-        if p.feasible:
-            best, best_sol, best_ver, guess = mp, sol, ver, sol
+            sol = ver = None
         else:
-            fail = min(fail, mp)
+            p, sol, ver = evaluate_probe(task, mp, best_sol)
+            log.info("probe m_p = %.4g kg: %s (%.2f s)", mp, p.outcome, p.time)
+        probes.append(p)
+        if p.feasible:
+            best, best_sol, best_ver = mp, sol, ver
+            if sol is None:  # replayed: its solution is recomputed when needed
+                best_sol = None
+        else:
+            failures[mp] = p.warm_start
         if callback:
-            callback(p, (best if best is not None else np.nan, fail))
+            callback(p, (best if best is not None else np.nan, fail()))
         return p.feasible
 
     status = 0
     if not probe_at(mp_min):
         diag = diagnose(task, mp_min)
         return PayloadResult(
-            success=False,
-            status=1,
-            message=diag.message,
-            payload=float("nan"),
-            solution=None,
-            verification=None,
-            bracket=(float("nan"), mp_min),
-            history=probes,
-            diagnosis=diag,
-            time=time.perf_counter() - t0,
-            task_name=task.name,
+            success=False, status=1, message=diag.message, payload=float("nan"), solution=None,
+            verification=None, bracket=(float("nan"), mp_min), history=probes, diagnosis=diag,
+            time=time.perf_counter() - t0, task_name=task.name,
         )
     mp = mp_min
-    while jump >= e:
-        trial = mp + jump
-        if trial > mp_max:
-            trial = mp_max
-        if trial >= fail - 1e-12 or trial <= mp:
-            jump /= 2.0
-            continue
-        if probe_at(trial):
-            mp = trial
-            if mp >= mp_max:
-                status = 2
-                break
+    while True:
+        while jump >= e:
+            trial = min(mp + jump, mp_max)
+            if trial >= fail() - 1e-12 or trial <= mp:
+                jump /= 2.0
+                continue
+            if best_sol is None and best is not None and (round(trial, 12), best) not in done:
+                _p, best_sol, best_ver = evaluate_probe(task, best, None)  # after a replay
+            if probe_at(trial):
+                mp = trial
+                if mp >= mp_max:
+                    status = 2
+                    break
+            else:
+                jump /= 2.0
+        f = fail()
+        if status == 2 or not np.isfinite(f) or failures.get(f) == best:
+            break
+        # The failure above the bracket was warm-started from a smaller payload than the
+        # final best: a solver failure far from the last solution proves little, so it is
+        # confirmed from the best solution before the bracket is accepted.
+        if best_sol is None and (round(f, 12), best) not in done:
+            _p, best_sol, best_ver = evaluate_probe(task, best, None)
+        if probe_at(f):
+            mp = f
+            jump = 2.0 * e
         else:
-            jump /= 2.0
+            break
     if best_sol is None:  # replayed history: recompute the best solution
         _p, best_sol, best_ver = evaluate_probe(task, best, None)
-    msg = {
-        0: f"maximum payload {best:.4g} kg (bracket width {fail - best:.3g} kg)",
-        2: f"payload_max {mp_max:g} kg reached and still feasible",
-    }[status]
+    f = fail()
+    msg = {0: f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg)",
+           2: f"payload_max {mp_max:g} kg reached and still feasible"}[status]
     return PayloadResult(
-        success=True,
-        status=status,
-        message=msg,
-        payload=float(best),
-        solution=best_sol,
-        verification=best_ver,
-        bracket=(float(best), float(fail)),
-        history=probes,
-        time=time.perf_counter() - t0,
-        task_name=task.name,
+        success=True, status=status, message=msg, payload=float(best), solution=best_sol,
+        verification=best_ver, bracket=(float(best), float(f)), history=probes,
+        time=time.perf_counter() - t0, task_name=task.name,
     )
 
 

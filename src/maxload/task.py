@@ -256,11 +256,24 @@ class SearchSettings:
 
 @dataclass(frozen=True)
 class SolverSettings:
-    """solve_bvp settings: tolerance, node limit, costate option."""
+    """solve_bvp settings.
+
+    Attributes
+    ----------
+    tol : float
+        Relative collocation residual tolerance (solve_bvp's ``tol``).
+    max_nodes : int
+        Largest mesh.
+    bound_sensitivity : bool
+        Costate equation with the active-bound term (see :mod:`maxload.pmp`).
+    warm_nodes : int
+        Warm starts are coarsened to at most this many nodes.
+    """
 
     tol: float = 1e-3
-    max_nodes: int = 5_000
+    max_nodes: int = 2_500
     bound_sensitivity: bool = True
+    warm_nodes: int = 300
 
 
 @dataclass
@@ -558,6 +571,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         tol=sv.number("tol", ds.tol, minimum=0.0, strict=True),
         max_nodes=sv.integer("max_nodes", ds.max_nodes, minimum=10),
         bound_sensitivity=sv.boolean("bound_sensitivity", ds.bound_sensitivity),
+        warm_nodes=sv.integer("warm_nodes", ds.warm_nodes, minimum=10),
     )
     return Task(
         name=name,
