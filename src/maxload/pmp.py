@@ -42,7 +42,6 @@ from maxload.actuators import DCMotorBounds
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
 
-
 #: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
 FD_STEP = 1e-7
 

@@ -205,72 +205,71 @@ def evaluate_probe(
         verification=None if ver is None else ver.to_dict(),
         base_bound_ratio=ratio,
         message=msg,
-        warm_start=None if guess is None else float(
-            guess.payload if final_time is None else guess.final_time
-        ),
+        warm_start=None
+        if guess is None
+        else float(guess.payload if final_time is None else guess.final_time),
     )
     return probe, sol, ver
+
+
+def static_shortfalls(task: Task, payload: float) -> list[dict]:
+    """Actuators that cannot hold a boundary configuration at rest (gravity vs stall torque).
+
+    Returns one dict per shortfall: ``joint``, ``time`` [s], ``configuration``
+    ("initial"/"final"), ``needed`` and ``available`` [N·m or N], ``payload`` [kg].
+    """
+    robot = task.robot
+    robot.set_payload(payload)
+    m = robot.n_arm
+    out: list[dict] = []
+    groups = [(robot.arm_joints, robot.arm_v, task.actuators)]
+    if task.base_actuators is not None:
+        groups.append((robot.base_joints, robot.base_v, task.base_actuators))
+    for label, t, x in (("initial", 0.0, task.x0), ("final", task.final_time, task.xf)):
+        q = np.zeros(robot.nq)
+        q[robot.base_q] = task.base_motion(t)[0]
+        q[robot.arm_q] = x[:m]
+        g = robot.gravity(q)
+        for names, idx, bounds in groups:
+            for i, name in enumerate(names):
+                need = abs(g[idx[i]])
+                if need > bounds.k1[i]:
+                    out.append(
+                        {
+                            "joint": name,
+                            "time": float(t),
+                            "configuration": label,
+                            "needed": float(need),
+                            "available": float(bounds.k1[i]),
+                            "payload": float(payload),
+                            "source": "static",
+                        }
+                    )
+    return out
 
 
 def diagnose(task: Task, payload: float | None = None) -> Diagnosis:
     """Which actuator cannot do the task at ``payload`` (default m_p,min), when, by how much.
 
     Two checks: (1) static: the torque to hold each boundary configuration at
-    rest (gravity) against the stall torques, for the arm and the base drive;
-    (2) dynamic: the TPBVP without torque bounds; along its motion the needed
+    rest (gravity) against the stall torques, for the arm and the base drive,
+    at the payload and with no payload; (2) dynamic, when the static check
+    passes: the TPBVP without torque bounds, along whose motion the needed
     torque is compared with the speed-dependent bounds.
     """
     mp = task.search.payload_min if payload is None else payload
     robot = task.robot
-    robot.set_payload(mp)
-    shortfalls: list[dict] = []
-    m = robot.n_arm
-    for label, t, x in (("initial", 0.0, task.x0), ("final", task.final_time, task.xf)):
-        qr = task.base_motion(t)[0]
-        q = np.zeros(robot.nq)
-        q[robot.base_q] = qr
-        q[robot.arm_q] = x[:m]
-        g = robot.gravity(q)
-        for i, name in enumerate(robot.arm_joints):
-            need = abs(g[robot.arm_v[i]])
-            avail = task.actuators.k1[i]
-            if need > avail:
-                shortfalls.append(
-                    {
-                        "joint": name,
-                        "time": t,
-                        "configuration": label,
-                        "needed": float(need),
-                        "available": float(avail),
-                        "source": "static",
-                    }
-                )
-        if task.base_actuators is not None:
-            for i, name in enumerate(robot.base_joints):
-                need = abs(g[robot.base_v[i]])
-                avail = task.base_actuators.k1[i]
-                if need > avail:
-                    shortfalls.append(
-                        {
-                            "joint": name,
-                            "time": t,
-                            "configuration": label,
-                            "needed": float(need),
-                            "available": float(avail),
-                            "source": "static",
-                        }
-                    )
+    shortfalls = static_shortfalls(task, mp)
+    empty = static_shortfalls(task, 0.0) if mp > 0 else []
     static_ok = not shortfalls
     if static_ok:
         free = solve_tpbvp(task, mp, bounds=False)
         if free.success:
-            v_ratio = []
             for i, name in enumerate(robot.arm_joints):
                 up = task.actuators.upper(free.v)[i]
                 lo = task.actuators.lower(free.v)[i]
                 excess = np.maximum(free.u[i] - up, lo - free.u[i])
                 k = int(np.argmax(excess))
-                v_ratio.append(excess[k])
                 if excess[k] > 0:
                     avail = up[k] if free.u[i, k] > 0 else lo[k]
                     shortfalls.append(
@@ -280,22 +279,27 @@ def diagnose(task: Task, payload: float | None = None) -> Diagnosis:
                             "configuration": "motion",
                             "needed": float(free.u[i, k]),
                             "available": float(avail),
+                            "payload": float(mp),
                             "source": "dynamic (unbounded optimum)",
                         }
                     )
-    if shortfalls:
-        parts = [
+
+    def fmt(s: dict) -> str:
+        return (
             f"{s['joint']} needs {s['needed']:.4g} but has {s['available']:.4g} "
             f"at t = {s['time']:.3g} s ({s['configuration']}, {s['source']})"
-            for s in shortfalls
-        ]
-        msg = f"infeasible at m_p = {mp:g} kg: " + "; ".join(parts)
+        )
+
+    if shortfalls:
+        msg = f"infeasible at m_p = {mp:g} kg: " + "; ".join(fmt(s) for s in shortfalls)
+        if empty:
+            msg += "; even with no payload: " + "; ".join(fmt(s) for s in empty)
     else:
         msg = (
             f"no actuator runs out on the unbounded optimum at m_p = {mp:g} kg; the bounded "
             "TPBVP did not converge"
         )
-    return Diagnosis(static_ok, shortfalls, msg)
+    return Diagnosis(static_ok, shortfalls + empty, msg)
 
 
 def max_payload(
@@ -368,17 +372,25 @@ def max_payload(
         return p.feasible
 
     status = 0
-    if not probe_at(mp_min):
+    if static_shortfalls(task, mp_min) or not probe_at(mp_min):
         diag = diagnose(task, mp_min)
         return PayloadResult(
-            success=False, status=1, message=diag.message, payload=float("nan"), solution=None,
-            verification=None, bracket=(float("nan"), mp_min), history=probes, diagnosis=diag,
-            time=time.perf_counter() - t0, task_name=task.name,
+            success=False,
+            status=1,
+            message=diag.message,
+            payload=float("nan"),
+            solution=None,
+            verification=None,
+            bracket=(float("nan"), mp_min),
+            history=probes,
+            diagnosis=diag,
+            time=time.perf_counter() - t0,
+            task_name=task.name,
         )
     mp = mp_min
     while True:
         while jump >= e:
-            trial = min(mp + jump, mp_max)
+            trial = round(min(mp + jump, mp_max), 10)
             if trial >= fail() - 1e-12 or trial <= mp:
                 jump /= 2.0
                 continue
@@ -407,12 +419,21 @@ def max_payload(
     if best_sol is None:  # replayed history: recompute the best solution
         _p, best_sol, best_ver = evaluate_probe(task, best, None)
     f = fail()
-    msg = {0: f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg)",
-           2: f"payload_max {mp_max:g} kg reached and still feasible"}[status]
+    msg = {
+        0: f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg)",
+        2: f"payload_max {mp_max:g} kg reached and still feasible",
+    }[status]
     return PayloadResult(
-        success=True, status=status, message=msg, payload=float(best), solution=best_sol,
-        verification=best_ver, bracket=(float(best), float(f)), history=probes,
-        time=time.perf_counter() - t0, task_name=task.name,
+        success=True,
+        status=status,
+        message=msg,
+        payload=float(best),
+        solution=best_sol,
+        verification=best_ver,
+        bracket=(float(best), float(f)),
+        history=probes,
+        time=time.perf_counter() - t0,
+        task_name=task.name,
     )
 
 
@@ -471,7 +492,7 @@ def min_time(
         )
     tf = tmax
     while jump >= e:
-        trial = tf - jump
+        trial = round(tf - jump, 10)
         if trial <= fail + 1e-12 or trial <= 0:
             jump /= 2.0
             continue
