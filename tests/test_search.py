@@ -16,7 +16,7 @@ import pytest
 import maxload
 from maxload.bvp import solve_tpbvp
 from maxload.search import evaluate_probe, max_payload, min_time
-from maxload.verify import verify
+from maxload.verification import verify
 
 # single link: uniform rod m = 1 kg, L = 1 m, I_joint = 1/3 kg m^2, |u| <= 10 N m, quarter turn
 I_LINK = 1.0 / 3.0

@@ -32,7 +32,7 @@ from maxload.redundancy import (
 from maxload.robot import BUNDLED_ROBOTS, Robot, load_robot
 from maxload.search import MinTimeResult, PayloadResult, diagnose, max_payload, min_time
 from maxload.task import Task, bundled_tasks, load_task
-from maxload.verify import Verification, verify
+from maxload.verification import Verification, verify
 
 __version__ = "0.1.0"
 

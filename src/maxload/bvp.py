@@ -8,7 +8,7 @@ side and semi-analytic Jacobian.
 Tolerance: ``tol`` bounds the relative collocation residual of solve_bvp
 (default :data:`BVP_TOLERANCE` = 1e-3, the default of solve_bvp and of
 MATLAB's bvp4c that the paper used; every reported payload is then checked
-by an open-loop forward simulation, :mod:`maxload.verify`, to 1e-3 in the
+by an open-loop forward simulation, :mod:`maxload.verification`, to 1e-3 in the
 final state); the boundary conditions are met to
 :data:`BC_TOLERANCE` (rad, rad/s).  A result counts as converged when
 solve_bvp reports success *and* the Eq. 33 final-state error is ≤ ε.

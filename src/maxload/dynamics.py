@@ -194,9 +194,9 @@ class ReducedDynamics:
         v[self._base_v], v[self._arm_v] = vr, x[m:]
         a[self._base_v] = ar
         tau0 = pin.rnea(robot.model, robot.data, q, v, a)[self._arm_v]
-        M = pin.crba(robot.model, robot.data, q)
-        Mnn = np.triu(M[self._ix])
-        Mnn = Mnn + np.triu(Mnn, 1).T
+        Mnn = pin.crba(robot.model, robot.data, q)[self._ix]
+        iu = self._triu
+        Mnn[iu[1], iu[0]] = Mnn[iu]  # CRBA fills the upper triangle
         acc = np.linalg.solve(Mnn, np.asarray(u, dtype=float) - tau0)
         return np.concatenate([x[m:], acc])
 

@@ -6,7 +6,7 @@ failure go back to the best and halve the jump; stop when the jump is below
 the accuracy e.  Each probe is warm-started from the last feasible solution.
 
 A probe is *feasible* when the TPBVP converges (solve_bvp success and Eq. 33
-≤ ε), the solution passes :func:`maxload.verify.verify`, and every actuator
+≤ ε), the solution passes :func:`maxload.verification.verify`, and every actuator
 that is not a control of the TPBVP (the base drive) stays within its DC-motor
 bound along the motion.
 
@@ -26,7 +26,7 @@ import numpy as np
 
 from maxload.bvp import TPBVPResult, solve_tpbvp
 from maxload.task import Task
-from maxload.verify import Verification, verify
+from maxload.verification import Verification, verify
 
 log = logging.getLogger(__name__)
 

@@ -7,7 +7,7 @@ import pytest
 
 import maxload
 from maxload.bvp import solve_tpbvp
-from maxload.verify import FINAL_ERROR_TOLERANCE, verify
+from maxload.verification import FINAL_ERROR_TOLERANCE, verify
 
 
 @pytest.fixture(scope="module")

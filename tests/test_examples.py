@@ -1,0 +1,31 @@
+"""The examples run headless and double as smoke tests."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_reproduce_paper_quick(tmp_path: Path) -> None:
+    out = tmp_path / "R.md"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "examples" / "reproduce_paper.py"),
+            "--quick",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    text = out.read_text()
+    assert "single link" in text and "closed form" in text
+    # the table rows carry our numbers next to the closed forms
+    assert "1.2582 kg" in text and "0.9153 s" in text
