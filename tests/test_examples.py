@@ -26,6 +26,6 @@ def test_reproduce_paper_quick(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     text = out.read_text()
-    assert "single link" in text and "closed form" in text
+    assert "single rigid link" in text and "closed form" in text
     # the table rows carry our numbers next to the closed forms
     assert "1.2582 kg" in text and "0.9153 s" in text

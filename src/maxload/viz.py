@@ -18,9 +18,14 @@ server at all.  It needs no server to be written either: the scene is recorded
 by a stand-in for meshcat's viewer window that keeps the scene tree exactly as
 meshcat's server does (:mod:`meshcat.servers.tree`), and the page embeds
 meshcat's viewer script and the recorded commands, decoded synchronously in
-order (meshcat's own ``static_html`` fetches each command from a ``data:`` URL,
-which resolves asynchronously and puts the animation, stored at the root of
-the tree, before the objects it moves).
+order with the animation last.  (meshcat's own ``Visualizer.static_html`` asks
+a running server for the same page; it does include the animation, but loads
+each command from a ``data:`` URL through asynchronous ``fetch`` calls and puts
+the animation, which the server stores at the root of its tree, first.)
+
+:func:`play` starts its server with meshcat's own ``main()``, but with the
+web server bound to 127.0.0.1: meshcat's launcher advertises 127.0.0.1 yet lets
+tornado listen on every interface.
 
 Every meshcat and Pinocchio-visualizer import happens inside these functions:
 importing this module starts nothing and needs no display.
@@ -190,7 +195,7 @@ def trajectory_configurations(
     sol = _solution(result)
     task = _task_for(sol, task)
     fps = _positive("fps", fps)
-    tf = float(sol.final_time)
+    tf = _positive("result.final_time", sol.final_time)
     n = max(2, math.ceil(tf * fps - 1e-9) + 1)
     times = np.linspace(0.0, tf, n)
     motion = task.base_motion
@@ -206,7 +211,19 @@ def trajectory_configurations(
 
 # ---------------------------------------------------------------------- scene
 def payload_radius(mass: float) -> float:
-    """Radius [m] of the drawn payload sphere: a steel ball of that mass [kg] plus a minimum."""
+    """Radius of the drawn payload sphere; it grows with the mass as a steel ball does.
+
+    Parameters
+    ----------
+    mass
+        Payload [kg] (negative counts as 0).
+
+    Returns
+    -------
+    float
+        Radius [m] of a ball holding the volume of a :data:`PAYLOAD_MIN_RADIUS`
+        ball plus that mass of steel (:data:`PAYLOAD_DENSITY`).
+    """
     volume = 4.0 / 3.0 * math.pi * PAYLOAD_MIN_RADIUS**3 + max(float(mass), 0.0) / PAYLOAD_DENSITY
     return (3.0 * volume / (4.0 * math.pi)) ** (1.0 / 3.0)
 
@@ -232,6 +249,7 @@ def _build_scene(
     loop: bool = False,
 ) -> _SceneInfo:
     """Draw robot, payload and tool path into ``vis`` and set the animation."""
+    _import_meshcat()
     import meshcat.geometry as mg
     import meshcat.transformations as mtf
     import pinocchio as pin
@@ -240,13 +258,19 @@ def _build_scene(
 
     robot = task.robot
     model = robot.model
-    if robot.urdf_xml:
-        gmodel = pin.buildGeomFromUrdfString(model, robot.urdf_xml, pin.GeometryType.VISUAL)
-    elif robot.urdf_path is not None:
-        gmodel = pin.buildGeomFromUrdf(model, str(robot.urdf_path), pin.GeometryType.VISUAL)
-    else:
-        log.warning("robot %s has no URDF: drawing the payload and tool path only", robot.name)
-        gmodel = pin.GeometryModel()
+    gmodel = pin.GeometryModel()
+    try:
+        if robot.urdf_xml:
+            gmodel = pin.buildGeomFromUrdfString(model, robot.urdf_xml, pin.GeometryType.VISUAL)
+        elif robot.urdf_path is not None:
+            gmodel = pin.buildGeomFromUrdf(model, str(robot.urdf_path), pin.GeometryType.VISUAL)
+        else:
+            log.warning("robot %s has no URDF: drawing the payload and tool path only", robot.name)
+    except (RuntimeError, ValueError) as exc:  # e.g. a mesh file that cannot be found
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        log.warning(
+            "robot %s: no visuals (%s); drawing payload and tool path only", robot.name, first
+        )
 
     root = f"{SCENE_ROOT}/{_node_name(task.name)}"
     vis[SCENE_ROOT].delete()
@@ -256,9 +280,7 @@ def _build_scene(
         viewer.loadViewerModel(rootNodeName=f"{root}/robot")
     data = viewer.data
     gdata = viewer.visual_data
-    names = [
-        viewer.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in gmodel.geometryObjects
-    ]
+    names = [viewer.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in gmodel.geometryObjects]
 
     # payload sphere and tool path
     payload_node = f"{root}/payload"
@@ -284,9 +306,14 @@ def _build_scene(
     )
     nodes = [*names, payload_node]
 
-    # the first frame as the still scene, then the keyframes
+    # the first frame as the still scene (carrying the mesh scales, which the
+    # keyframes of position and orientation leave alone), then the keyframes
+    scales = [np.asarray(g.meshScale, dtype=float) for g in gmodel.geometryObjects]
+    scales.append(np.ones(3))
     for i, node in enumerate(nodes):
-        vis[node].set_transform(poses[0, i])
+        still = poses[0, i].copy()
+        still[:3, :3] = still[:3, :3] * scales[i]
+        vis[node].set_transform(still)
     duration = float(times[-1] - times[0])
     clip_fps = (n - 1) / duration * speed if duration > 0 else PLAY_FPS
     anim = Animation(default_framerate=clip_fps)
@@ -325,12 +352,26 @@ def _aim_camera(vis: Any, points: np.ndarray, mtf: Any) -> None:
     ex, ey = hi[:2] - lo[:2]
     across = np.array([0.35, -1.0]) if ex >= ey else np.array([1.0, 0.35])
     elevation = math.radians(CAMERA_ELEVATION_DEG)
-    direction = np.append(math.cos(elevation) * across / np.linalg.norm(across), math.sin(elevation))
+    direction = np.append(
+        math.cos(elevation) * across / np.linalg.norm(across), math.sin(elevation)
+    )
     offset = distance * direction
     # the camera sits in meshcat's y-up "rotated" frame: (x, y, z)_world = (x, -z, y)_rotated
     vis["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
     )
+
+
+def _import_meshcat() -> Any:
+    """Import meshcat, silencing the pyzmq deprecation warning its server module triggers."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message="zmq.eventloop.ioloop is deprecated", category=DeprecationWarning
+        )
+        import meshcat
+    return meshcat
 
 
 @contextlib.contextmanager
@@ -375,11 +416,11 @@ _visualizers: dict[str, Any] = {}
 _lock = threading.Lock()
 
 
-def _start_server(timeout: float = SERVER_TIMEOUT) -> _Server:
+def _start_server(timeout: float | None = None) -> _Server:
     """Start a meshcat server bound to 127.0.0.1 and read its two addresses."""
+    timeout = SERVER_TIMEOUT if timeout is None else timeout
     env = dict(os.environ)
-    import meshcat
-
+    meshcat = _import_meshcat()
     meshcat_parent = str(Path(meshcat.__file__).resolve().parents[1])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (meshcat_parent, env.get("PYTHONPATH")) if p)
     proc = subprocess.Popen(
@@ -420,10 +461,11 @@ def _start_server(timeout: float = SERVER_TIMEOUT) -> _Server:
     return server
 
 
-def _check_reachable(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
+def _check_reachable(zmq_url: str, timeout: float | None = None) -> str:
     """Ask a meshcat server for its web URL, with a timeout (meshcat's client has none)."""
     import zmq
 
+    timeout = SERVER_TIMEOUT if timeout is None else timeout
     ctx = zmq.Context.instance()
     sock = ctx.socket(zmq.REQ)
     sock.setsockopt(zmq.LINGER, 0)
@@ -442,7 +484,8 @@ def _check_reachable(zmq_url: str, timeout: float = SERVER_TIMEOUT) -> str:
 
 def _visualizer(zmq_url: str | None) -> Any:
     """A meshcat Visualizer on a server: ``zmq_url``'s, or one this module runs."""
-    import meshcat
+    meshcat = _import_meshcat()
+    import zmq
 
     with _lock:
         if zmq_url is None:
@@ -455,11 +498,32 @@ def _visualizer(zmq_url: str | None) -> Any:
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL
                 vis = meshcat.Visualizer(zmq_url=zmq_url)
             _visualizers[zmq_url] = vis
+        # meshcat's client waits for each reply without end; a dead server must not hang us
+        vis.window.zmq_socket.setsockopt(zmq.RCVTIMEO, int(SERVER_TIMEOUT * 1000))
+        vis.window.zmq_socket.setsockopt(zmq.LINGER, 0)
         return vis
 
 
+def _forget(zmq_url: str) -> None:
+    """Drop the client of a server that stopped answering (its REQ socket is stuck)."""
+    with _lock:
+        vis = _visualizers.pop(zmq_url, None)
+    if vis is not None:
+        with contextlib.suppress(Exception):
+            vis.window.zmq_socket.close(linger=0)
+
+
 def stop_servers() -> int:
-    """Stop the meshcat servers :func:`play` started; return how many were running."""
+    """Stop the meshcat servers :func:`play` started (also run at interpreter exit).
+
+    Only processes this module started are stopped, by their handles; servers
+    reached through ``zmq_url`` are left running (their clients are closed).
+
+    Returns
+    -------
+    int
+        How many of them were still running.
+    """
     with _lock:
         running = sum(s.alive() for s in _servers)
         for server in _servers:
@@ -522,8 +586,16 @@ def play(
     task = _task_for(sol, task)
     speed = _positive("speed", speed)
     times, Q = trajectory_configurations(sol, task, fps=fps)
+    import zmq
+
     vis = _visualizer(zmq_url)
-    info = _build_scene(vis, task, sol, times, Q, speed=speed, loop=loop)
+    try:
+        info = _build_scene(vis, task, sol, times, Q, speed=speed, loop=loop)
+    except zmq.ZMQError as exc:
+        _forget(vis.window.zmq_url)
+        raise VisualizationError(
+            f"the meshcat server at {vis.window.zmq_url} stopped answering ({exc})"
+        ) from None
     url = vis.url()
     log.info(
         "meshcat: %s (%s, payload %.4g kg, %d frames over %.3g s)",
@@ -635,10 +707,13 @@ maxloadScene.forEach(function (b64) {{
 
 
 def _viewer_js() -> str:
-    from meshcat.servers.zmqserver import VIEWER_ROOT
+    """meshcat's viewer script (three.js and all), safe to inline in a <script> element."""
+    meshcat = _import_meshcat()
 
-    text = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
-    return text.replace("</script", "<\\/script")
+    # the file meshcat's server serves (meshcat.servers.zmqserver.VIEWER_ROOT), found
+    # without importing the server (tornado, and a pyzmq deprecation warning)
+    script = Path(meshcat.__file__).resolve().parent / "viewer" / "dist" / "main.min.js"
+    return script.read_text(encoding="utf-8").replace("</script", "<\\/script")
 
 
 def scene_html(
@@ -649,8 +724,19 @@ def scene_html(
     loop: bool = True,
     speed: float = 1.0,
 ) -> str:
-    """The self-contained HTML page of :func:`export_html`, as text."""
-    import meshcat
+    """The self-contained HTML page of :func:`export_html`, as text.
+
+    Parameters
+    ----------
+    result, task, fps, loop, speed
+        As for :func:`export_html`.
+
+    Returns
+    -------
+    str
+        The page: meshcat's viewer script and the scene's commands inline.
+    """
+    meshcat = _import_meshcat()
 
     sol = _solution(result)
     task = _task_for(sol, task)
@@ -660,14 +746,14 @@ def scene_html(
     vis = meshcat.Visualizer(window=recorder)
     info = _build_scene(vis, task, sol, times, Q, speed=speed, loop=loop)
     commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in recorder.commands())
-    title = f"maxload — {task.name}, payload {sol.payload:.4g} kg"
+    status = "" if sol.success else " (not converged)"
     caption = (
-        f"{task.name}: payload {sol.payload:.4g} kg, t<sub>f</sub> = {info.duration:.3g} s"
-        f"{'' if sol.success else ' (not converged)'}"
+        f"{html.escape(task.name)}: payload {sol.payload:.4g} kg, "
+        f"t<sub>f</sub> = {info.duration:.3g} s{status}"
     )
     return _HTML_TEMPLATE.format(
-        title=html.escape(title),
-        caption=html.escape(caption).replace("&lt;sub&gt;", "<sub>").replace("&lt;/sub&gt;", "</sub>"),
+        title=html.escape(f"maxload — {task.name}, payload {sol.payload:.4g} kg"),
+        caption=caption,
         viewer_js=_viewer_js(),
         commands=commands,
     )
