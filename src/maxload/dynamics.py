@@ -110,6 +110,7 @@ class ReducedDynamics:
         derivatives: bool = True,
         base_force: bool = False,
         control: object | None = None,
+        reuse: DynamicsEvaluation | None = None,
     ) -> DynamicsEvaluation:
         """Evaluate the reduced dynamics at N nodes.
 
@@ -126,6 +127,9 @@ class ReducedDynamics:
             Also compute ∂a/∂q and ∂a/∂v (one ``computeRNEADerivatives`` per node).
         base_force
             Also return the base rows of RNEA at the actual accelerations.
+        reuse
+            An evaluation at the same (t, q_nr, v_nr): its Z and τ₀ are reused
+            (only the torques differ), saving the CRBA and RNEA passes.
         """
         robot = self.robot
         model, data = robot.model, robot.data
@@ -147,12 +151,15 @@ class ReducedDynamics:
         Mnn = np.empty((N, m, m))
         tau0 = np.empty((m, N))
         rnea, crba = pin.rnea, pin.crba
-        for k in range(N):
-            tau0[:, k] = rnea(model, data, Q[k], V[k], A[k])[arm_v]
-            Mnn[k] = crba(model, data, Q[k])[ix]
-        iu = self._triu
-        Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
-        Z = np.linalg.inv(Mnn)
+        if reuse is not None:
+            Z, tau0 = reuse.Z, reuse.tau0
+        else:
+            for k in range(N):
+                tau0[:, k] = rnea(model, data, Q[k], V[k], A[k])[arm_v]
+                Mnn[k] = crba(model, data, Q[k])[ix]
+            iu = self._triu
+            Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
+            Z = np.linalg.inv(Mnn)
         if u is None:
             if control is None:
                 raise InvalidValueError("u", None, "torques or a control law")

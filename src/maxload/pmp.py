@@ -171,7 +171,7 @@ class PMPProblem:
         m = self.m
         return y[:m], y[m : 2 * m], y[2 * m : 3 * m], y[3 * m :]
 
-    def _evaluate(self, t: np.ndarray, y: np.ndarray):
+    def _evaluate(self, t: np.ndarray, y: np.ndarray, reuse=None):
         q, v, p1, p2 = self._split(y)
         law: list[ControlLaw] = []
 
@@ -179,7 +179,7 @@ class PMPProblem:
             law.append(self.control(Z, p2, v_nr))
             return law[0].u
 
-        ev = self.dynamics.evaluate(t, q, v, None, derivatives=True, control=control)
+        ev = self.dynamics.evaluate(t, q, v, None, derivatives=True, control=control, reuse=reuse)
         return q, v, p1, p2, ev, law[0]
 
     def _rhs_from(self, q, v, p1, p2, ev, law) -> np.ndarray:
@@ -223,13 +223,15 @@ class PMPProblem:
         m = self.m
         n = 4 * m
         N = t.size
-        f0 = self._rhs_from(*self._evaluate(t, y))
+        base = self._evaluate(t, y)
+        f0 = self._rhs_from(*base)
         J = np.zeros((n, n, N))
         for j in (*range(2 * m), *range(3 * m, 4 * m)):
             h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
             yp = y.copy()
             yp[j] += h
-            fp = self._rhs_from(*self._evaluate(t, yp))
+            # a costate column leaves (q, v) and hence M and τ₀ unchanged
+            fp = self._rhs_from(*self._evaluate(t, yp, reuse=base[4] if j >= 3 * m else None))
             J[:, j, :] = (fp - f0) / h
         J[3 * m :, 2 * m : 3 * m, :] = -np.eye(m)[:, :, None]
         return J

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
 
 from maxload.errors import InvalidValueError, SingularConfigurationError
 from maxload.robot import Robot
@@ -31,6 +32,8 @@ log = logging.getLogger(__name__)
 #: Relative and absolute tolerance of the heading integration [1, rad].
 HEADING_RTOL = 1e-12
 HEADING_ATOL = 1e-13
+#: Intervals of the spline through the integrated heading.
+HEADING_SAMPLES = 2000
 
 
 def quintic(t: np.ndarray | float, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -174,10 +177,12 @@ class DifferentialDrive(BaseMotion):
         self.n = 3
         d = self.end - self.start
 
-        def rhs(t: float, th: np.ndarray) -> np.ndarray:
+        def rhs_vec(t: np.ndarray, th: np.ndarray) -> np.ndarray:
             _, ds, _ = quintic(t, self.duration)
-            xd, yd = d * ds
-            return np.array([(yd * np.cos(th[0]) - xd * np.sin(th[0])) / self.offset])
+            return (d[1] * ds * np.cos(th) - d[0] * ds * np.sin(th)) / self.offset
+
+        def rhs(t: float, th: np.ndarray) -> np.ndarray:
+            return np.atleast_1d(rhs_vec(np.asarray(t), th[0]))
 
         sol = solve_ivp(
             rhs,
@@ -190,7 +195,12 @@ class DifferentialDrive(BaseMotion):
         )
         if not sol.success:  # pragma: no cover - smooth scalar ODE
             raise RuntimeError(f"heading integration failed: {sol.message}")
-        self._heading = sol.sol
+        # Evaluating solve_ivp's dense output loops over its steps in Python; a cubic
+        # Hermite spline through θ₀ and θ̇₀ (from Eq. 39) on a fine grid is vectorised and
+        # agrees with it to ~1e-13 rad (h⁴ error with h = T / HEADING_SAMPLES).
+        ts = np.linspace(0.0, self.duration, HEADING_SAMPLES + 1)
+        th = sol.sol(ts)[0]
+        self._heading = CubicHermiteSpline(ts, th, rhs_vec(ts, th))
         self.final_heading = float(sol.y[0, -1])
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -204,7 +214,7 @@ class DifferentialDrive(BaseMotion):
         xd, yd = d[0] * ds, d[1] * ds
         xdd, ydd = d[0] * dds, d[1] * dds
         tc = np.clip(t, 0.0, self.duration)
-        th = np.asarray(self._heading(tc.reshape(-1)))[0].reshape(t.shape)
+        th = self._heading(tc)
         c, sn = np.cos(th), np.sin(th)
         thd = (yd * c - xd * sn) / self.offset
         thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / self.offset
@@ -219,7 +229,7 @@ class DifferentialDrive(BaseMotion):
         ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T if inside else 0.0
         dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2 if inside else 0.0
         dx, dy = self.end - self.start
-        th = float(self._heading(min(max(t, 0.0), T))[0])
+        th = float(self._heading(min(max(t, 0.0), T)))
         c, sn = np.cos(th), np.sin(th)
         xd, yd, xdd, ydd = dx * ds, dy * ds, dx * dds, dy * dds
         thd = (yd * c - xd * sn) / self.offset
