@@ -84,6 +84,9 @@ class ReducedDynamics:
         self._base_v = robot.base_v
         self._ix = np.ix_(robot.arm_v, robot.arm_v)
         self._triu = np.triu_indices(self.m, 1)
+        arm = robot.arm_v
+        contiguous = arm.size and np.array_equal(arm, np.arange(arm[0], arm[0] + arm.size))
+        self._arm_sel = slice(int(arm[0]), int(arm[0]) + arm.size) if contiguous else arm
         self._cache_t: np.ndarray | None = None
         self._cache_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -135,7 +138,6 @@ class ReducedDynamics:
         model, data = robot.model, robot.data
         t = np.atleast_1d(np.asarray(t, dtype=float))
         N = t.size
-        m = self.m
         qr, vr, ar = self.base_states(t)
         # full configurations, velocities and accelerations, one row per node
         Q = np.empty((N, robot.nq))
@@ -146,17 +148,22 @@ class ReducedDynamics:
         V[:, self._base_v] = vr.T
         V[:, self._arm_v] = np.asarray(v_nr).T
         A[:, self._base_v] = ar.T
-        ix = self._ix
-        arm_v = self._arm_v
-        Mnn = np.empty((N, m, m))
-        tau0 = np.empty((m, N))
+        arm = self._arm_sel
+        nv = robot.nv
         rnea, crba = pin.rnea, pin.crba
+        # Pinocchio's outputs are copied whole into node stacks and the arm blocks are
+        # cut out afterwards in one vectorised operation: per-node fancy indexing would
+        # cost several times the Pinocchio calls themselves.
         if reuse is not None:
             Z, tau0 = reuse.Z, reuse.tau0
         else:
+            T = np.empty((N, nv))
+            Mf = np.empty((N, nv, nv))
             for k in range(N):
-                tau0[:, k] = rnea(model, data, Q[k], V[k], A[k])[arm_v]
-                Mnn[k] = crba(model, data, Q[k])[ix]
+                T[k] = rnea(model, data, Q[k], V[k], A[k])
+                Mf[k] = crba(model, data, Q[k])
+            tau0 = T[:, arm].T
+            Mnn = Mf[:, arm][:, :, arm]
             iu = self._triu
             Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
             Z = np.linalg.inv(Mnn)
@@ -167,25 +174,24 @@ class ReducedDynamics:
         a = np.einsum("kij,jk->ik", Z, u - tau0)
         out = DynamicsEvaluation(a=a, Z=Z, tau0=tau0)
         if derivatives or base_force:
-            A[:, arm_v] = a.T
+            A[:, self._arm_v] = a.T
             base_v = self._base_v
-            bf = np.empty((robot.n_base, N)) if base_force else None
             if derivatives:
-                dq = np.empty((N, m, m))
-                dv = np.empty((N, m, m))
+                Dq = np.empty((N, nv, nv))
+                Dv = np.empty((N, nv, nv))
+                T = np.empty((N, nv))
                 derivs = pin.computeRNEADerivatives
                 for k in range(N):
-                    dtq, dtv, _ = derivs(model, data, Q[k], V[k], A[k])
-                    dq[k] = dtq[ix]
-                    dv[k] = dtv[ix]
-                    if base_force:
-                        bf[:, k] = data.tau[base_v]
-                out.da_dq = -np.matmul(Z, dq)
-                out.da_dv = -np.matmul(Z, dv)
-            else:
+                    Dq[k], Dv[k], _ = derivs(model, data, Q[k], V[k], A[k])
+                    T[k] = data.tau
+                out.da_dq = -np.matmul(Z, Dq[:, arm][:, :, arm])
+                out.da_dv = -np.matmul(Z, Dv[:, arm][:, :, arm])
+            elif base_force:
+                T = np.empty((N, nv))
                 for k in range(N):
-                    bf[:, k] = rnea(model, data, Q[k], V[k], A[k])[base_v]
-            out.base_force = bf
+                    T[k] = rnea(model, data, Q[k], V[k], A[k])
+            if base_force:
+                out.base_force = T[:, base_v].T.copy()
         return out
 
     def f(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
