@@ -279,9 +279,7 @@ def probe_from_dict(d: Any, where: str = PROBES_FILE) -> Probe:
     kwargs: dict[str, Any] = {}
     for f in dataclasses.fields(Probe):
         if f.name not in d:
-            required = (
-                f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-            )
+            required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
             if required:
                 raise ResultFileError(f"{where}: probe field {f.name!r} missing")
             continue
@@ -457,7 +455,8 @@ def summarize(
     task
         The task solved.
     verification
-        For a TPBVPResult: its :class:`~maxload.verify.Verification` (searches carry their own).
+        For a TPBVPResult: its :class:`~maxload.verification.Verification`
+        (search results carry their own).
     timings
         Extra timings [s] (e.g. ``{"total": ...}``).
     command
@@ -477,8 +476,8 @@ def summarize(
             success=ok,
             result_status=int(sol.status),
             message=sol.message
-            if verification is None or not sol.success
-            else f"{sol.message}; verification: {verification.message}",
+            if verification is None or verification.passed or not sol.success
+            else f"verification failed: {verification.message}",
             payload=float(sol.payload),
             final_time=float(sol.final_time),
             bracket=None,
@@ -751,9 +750,7 @@ def write_result(
             bracket=tuple(result.bracket),
             payload=result.payload if kind == "min-time" else None,
         )
-    summary = summarize(
-        result, task, verification=verification, timings=timings, command=command
-    )
+    summary = summarize(result, task, verification=verification, timings=timings, command=command)
     write_json(d / SUMMARY_FILE, summary)
     log.info("wrote result %s (%s)", d, summary["status"])
     return summary
@@ -968,7 +965,9 @@ def load_result(directory: str | os.PathLike[str]) -> SavedResult:
         raise ResultFileError(f"{d} is not a maxload result directory (no {SUMMARY_FILE})")
     summary = _read_json(path)
     if not isinstance(summary, dict) or summary.get("schema") != SCHEMA:
-        raise ResultFileError(f"{path} is not a maxload result summary (schema {SCHEMA!r} expected)")
+        raise ResultFileError(
+            f"{path} is not a maxload result summary (schema {SCHEMA!r} expected)"
+        )
     for key in ("kind", "status", "task"):
         if key not in summary:
             raise ResultFileError(f"{path}: corrupt summary (no {key!r})")
@@ -988,9 +987,7 @@ def format_table(headers: Sequence[str], rows: Sequence[Sequence[Any]], indent: 
     for row in cells:
         for i, c in enumerate(row):
             widths[i] = max(widths[i], len(c))
-    numeric = [
-        all(_is_number(row[i]) for row in rows) and bool(rows) for i in range(len(headers))
-    ]
+    numeric = [all(_is_number(row[i]) for row in rows) and bool(rows) for i in range(len(headers))]
 
     def line(vals: Sequence[str]) -> str:
         parts = [
@@ -1062,7 +1059,9 @@ def summary_table(summary: dict) -> str:
     br = summary.get("bracket")
     if br:
         unit = "s" if summary.get("kind") == "min-time" else "kg"
-        rows.append(("bracket", f"[{_cell(br[0])}, {_cell(br[1])}] {unit}"))
+        rows.append(
+            ("bracket", f"{_cell(br[0])} {unit} feasible, {_cell(br[1])} {unit} infeasible")
+        )
     if summary.get("probes"):
         n = len(summary["probes"])
         rows.append(("probes", f"{n} ({_cell(summary.get('timings', {}).get('probes'))} s)"))

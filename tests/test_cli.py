@@ -1,0 +1,312 @@
+"""Tests of the ``maxload`` command line, each verb run as a subprocess on cheap inputs.
+
+Every verb runs once on the ``single-link`` task; the bad-input paths check
+exit code 2, exactly one line on stderr and no traceback.  Resume uses the
+test hook ``MAXLOAD_STOP_AFTER_PROBES`` (the CLI then behaves as after Ctrl-C).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from maxload.cli import STOP_ENV
+
+TASK = "single-link"
+TIMEOUT = 120  # [s] per command
+SERVER_TIMEOUT = 60  # [s] for `maxload play` to print its URL
+HAVE_VIZ = importlib.util.find_spec("maxload.viz") is not None
+
+
+def run(
+    *args: str, env: dict | None = None, cwd: Path | None = None
+) -> subprocess.CompletedProcess:
+    full_env = dict(os.environ)
+    full_env.pop(STOP_ENV, None)
+    full_env.update(env or {})
+    return subprocess.run(
+        [sys.executable, "-m", "maxload.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT,
+        env=full_env,
+        cwd=cwd,
+    )
+
+
+def ok(proc: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    return proc
+
+
+def bad_input(proc: subprocess.CompletedProcess, *needles: str) -> str:
+    """Exit code 2, one line on stderr, no traceback; the line names what is wrong."""
+    assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("maxload: error: "), lines[0]
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+def single_link_toml() -> str:
+    return resources.files("maxload.tasks").joinpath("single-link.toml").read_text("utf-8")
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory) -> Path:
+    """An uninterrupted ``maxload solve single-link --out DIR``."""
+    out = tmp_path_factory.mktemp("solved") / "single-link"
+    proc = ok(run("solve", TASK, "--out", str(out)))
+    assert "payload" in proc.stdout
+    return out
+
+
+def summary(directory: Path) -> dict:
+    return json.loads((directory / "summary.json").read_text())
+
+
+def no_temp_files(directory: Path) -> None:
+    assert [p for p in directory.rglob("*") if p.name.endswith(".tmp")] == []
+
+
+# --------------------------------------------------------------------- verbs
+def test_cases_lists_bundled_tasks():
+    proc = ok(run("cases"))
+    names = [line.split()[0] for line in proc.stdout.splitlines()]
+    assert {"single-link", "wheeled-2link", "puma-track"} <= set(names)
+    assert json.loads(ok(run("cases", "--json")).stdout)["single-link"].startswith("One rigid")
+
+
+def test_solve_writes_result_and_shows_progress(solved):
+    s = summary(solved)
+    assert s["kind"] == "max-payload" and s["status"] == "complete" and s["success"]
+    assert s["payload"] > 0 and s["bracket"][0] == s["payload"]
+    assert s["verification"]["passed"]
+    assert {"summary.json", "trajectory.npz", "probes.json"} <= {p.name for p in solved.iterdir()}
+    no_temp_files(solved)
+
+
+def test_solve_progress_on_stderr_table_on_stdout(tmp_path):
+    proc = ok(run("solve", TASK))  # no --out: nothing written
+    probe_lines = [line for line in proc.stderr.splitlines() if line.lstrip().startswith("probe")]
+    assert len(probe_lines) >= 3
+    assert all("bracket" in line and "kg" in line for line in probe_lines)
+    assert any("feasible" in line for line in probe_lines)
+    assert not re.search(r"^\s*probe\s+\d", proc.stdout, re.M)  # progress only on stderr
+    assert re.search(r"^payload\s+[\d.]+ kg$", proc.stdout, re.M)
+    as_json = json.loads(ok(run("solve", TASK, "--json")).stdout)
+    assert as_json["payload"] > 0 and len(as_json["probes"]) == len(probe_lines)
+
+
+def test_resume_gives_the_uninterrupted_result(tmp_path, solved):
+    out = tmp_path / "r"
+    stop = 3
+    proc = run("solve", TASK, "--out", str(out), env={STOP_ENV: str(stop)})
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "--resume" in proc.stderr
+    part = summary(out)
+    assert part["status"] == "interrupted" and part["payload"] is None
+    assert len(part["probes"]) == stop
+    assert len(json.loads((out / "probes.json").read_text())["probes"]) == stop
+    assert not (out / "trajectory.npz").exists()
+    no_temp_files(out)
+    # a partial result is a result, but has nothing to plot
+    bad_input(run("plot", str(out)), "no trajectory")
+
+    proc = ok(run("solve", TASK, "--out", str(out), "--resume"))
+    assert proc.stderr.count("(replayed)") == stop
+    full, again = summary(solved), summary(out)
+    assert again["status"] == "complete"
+    assert again["payload"] == full["payload"]
+    assert [p["value"] for p in again["probes"]] == [p["value"] for p in full["probes"]]
+    no_temp_files(out)
+
+
+def test_tpbvp_and_plot(tmp_path):
+    out = tmp_path / "t"
+    proc = ok(run("tpbvp", TASK, "--payload", "0.5", "--out", str(out)))
+    assert "verification  passed" in proc.stdout
+    s = summary(out)
+    assert s["kind"] == "tpbvp" and s["payload"] == 0.5 and s["solution"]["success"]
+    proc = ok(run("plot", str(out)))
+    written = {Path(x).name for x in proc.stdout.split()}
+    assert {"angles.png", "torques.svg", "path.png"} <= written
+    assert all((out / n).stat().st_size > 0 for n in written)
+
+
+def test_min_time(tmp_path):
+    out = tmp_path / "m"
+    proc = ok(run("min-time", TASK, "--payload", "0.5", "--out", str(out), "--json"))
+    s = json.loads(proc.stdout)
+    assert s["kind"] == "min-time" and s["success"]
+    assert 0 < s["final_time"] < 1.5
+    assert s["bracket"][1] < s["final_time"] == s["bracket"][0]
+    assert summary(out)["final_time"] == s["final_time"]
+    assert (out / "trajectory.npz").exists()
+
+
+def test_verify_recomputes(solved):
+    proc = ok(run("verify", str(solved)))
+    assert re.search(r"^verification\s+passed", proc.stdout, re.M)
+    out = json.loads(ok(run("verify", str(solved), "--json")).stdout)
+    assert out["passed"] and out["resolve"]["success"]
+    assert out["deviation"]["q"] < 1e-8
+    assert out["payload"] == summary(solved)["payload"]
+
+
+def test_sweep_two_final_times_two_workers(tmp_path):
+    out = tmp_path / "sw"
+    proc = ok(run("sweep", TASK, "--final-times", "0.8:1.2:2", "--workers", "2", "--out", str(out)))
+    assert "with 2 workers" in proc.stderr
+    s = summary(out)
+    assert s["kind"] == "sweep" and s["status"] == "complete"
+    rows = s["rows"]
+    assert [r["final_time"] for r in rows] == [0.8, 1.2]
+    assert all(r["payload"] > 0 for r in rows)
+    assert rows[0]["payload"] < rows[1]["payload"]  # more time, more payload
+    assert (out / "payload_vs_final_time.png").exists()
+    assert (out / "payload_vs_final_time.svg").exists()
+    for r in rows:  # each final time is a complete result of its own
+        assert summary(out / r["directory"])["payload"] == r["payload"]
+    for line in proc.stdout.splitlines()[3:5]:  # title, header, rule, then the rows
+        assert line.split()[0] in ("0.8", "1.2")
+    bad_input(run("verify", str(out)), "sweep")
+
+
+def test_demo_writes_everything(tmp_path):
+    out = tmp_path / "demo"
+    proc = ok(run("demo", TASK, "--out", str(out)))
+    names = {p.name for p in out.iterdir()}
+    assert {"summary.json", "trajectory.npz", "angles.png", "torques.png", "path.svg"} <= names
+    assert "open" in proc.stdout and "maxload play" in proc.stdout
+    if HAVE_VIZ:
+        assert "playback.html" in names and "playback.html" in proc.stdout
+
+
+@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.viz not available")
+def test_html(tmp_path, solved):
+    target = tmp_path / "play.html"
+    proc = ok(run("html", str(solved), "-o", str(target)))
+    assert proc.stdout.strip() == str(target)
+    assert target.read_text(encoding="utf-8").lstrip().lower().startswith("<!doctype html")
+
+
+@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.viz not available")
+def test_play_prints_url_and_stops_on_ctrl_c(solved):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "maxload.cli", "play", str(solved)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + SERVER_TIMEOUT
+        line = ""
+        while not line and time.monotonic() < deadline and proc.poll() is None:
+            line = proc.stdout.readline()
+        assert line.startswith("http://127.0.0.1:"), (line, proc.poll())
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err
+
+
+# ----------------------------------------------------------------- bad input
+def test_unknown_task_name():
+    line = bad_input(run("solve", "no-such-task"), "unknown task", "single-link")
+    assert "no-such-task" in line
+
+
+def test_missing_task_file(tmp_path):
+    bad_input(run("tpbvp", str(tmp_path / "nope.toml"), "--payload", "1"), "file not found")
+
+
+def test_unreadable_toml(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("name = [unclosed\n")
+    bad_input(run("solve", str(path)), "not valid TOML")
+
+
+def test_toml_with_a_wrong_type(tmp_path):
+    path = tmp_path / "wrong.toml"
+    path.write_text(single_link_toml().replace("final_time = 1.0", 'final_time = "fast"'))
+    bad_input(run("solve", str(path)), "final_time", "expected a number")
+
+
+def test_toml_with_a_missing_field(tmp_path):
+    path = tmp_path / "missing.toml"
+    text = re.sub(r"(?m)^R = .*$", "", single_link_toml())
+    path.write_text(text)
+    bad_input(run("tpbvp", str(path), "--payload", "1"), "cost.R", "missing")
+
+
+def test_not_a_result_directory(tmp_path):
+    bad_input(run("verify", str(tmp_path / "missing")), "no such result directory")
+    bad_input(run("verify", str(tmp_path)), "not a maxload result directory")
+    (tmp_path / "summary.json").write_text("{ corrupt")
+    bad_input(run("verify", str(tmp_path)), "corrupt")
+
+
+@pytest.mark.parametrize("verb", ["plot", "play", "html"])
+def test_other_verbs_refuse_a_non_result(tmp_path, verb):
+    extra = ["-o", str(tmp_path / "x.html")] if verb == "html" else []
+    bad_input(run(verb, str(tmp_path), *extra), "not a maxload result directory")
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        ((), "VERB"),
+        (("fly",), "invalid choice"),
+        (("tpbvp", TASK), "--payload"),
+        (("tpbvp", TASK, "--payload", "-1"), "--payload"),
+        (("tpbvp", TASK, "--payload", "heavy"), "--payload"),
+        (("sweep", TASK, "--final-times", "1:2"), "--final-times"),
+        (("sweep", TASK, "--final-times", "1:2:3", "--workers", "0"), "--workers"),
+        (("solve", TASK, "--resume"), "--resume needs --out"),
+        (("solve", TASK, "--plot"), "--plot needs --out"),
+    ],
+)
+def test_bad_arguments(args, needle):
+    bad_input(run(*args), needle)
+
+
+def test_foreign_out_directory_is_not_overwritten(tmp_path):
+    (tmp_path / "mine.txt").write_text("keep")
+    bad_input(run("tpbvp", TASK, "--payload", "1", "--out", str(tmp_path)), "choose another")
+    assert (tmp_path / "mine.txt").read_text() == "keep"
+
+
+def test_debug_shows_the_traceback():
+    proc = run("solve", "no-such-task", "--debug")
+    assert proc.returncode == 2
+    assert "Traceback" in proc.stderr
+
+
+def test_no_feasible_payload_exits_1(tmp_path):
+    path = tmp_path / "too-fast.toml"
+    path.write_text(single_link_toml().replace("final_time = 1.0", "final_time = 0.1"))
+    proc = run("solve", str(path), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.splitlines()[-1].startswith("maxload: no feasible payload")
+    s = summary(tmp_path / "out")
+    assert s["status"] == "infeasible" and s["payload"] is None and s["diagnosis"]
