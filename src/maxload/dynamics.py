@@ -87,6 +87,10 @@ class ReducedDynamics:
         arm = robot.arm_v
         contiguous = arm.size and np.array_equal(arm, np.arange(arm[0], arm[0] + arm.size))
         self._arm_sel = slice(int(arm[0]), int(arm[0]) + arm.size) if contiguous else arm
+        # buffers of the single-point f (forward simulations call it per step)
+        self._q1 = np.zeros(robot.nq)
+        self._v1 = np.zeros(robot.nv)
+        self._a1 = np.zeros(robot.nv)
         self._cache_t: np.ndarray | None = None
         self._cache_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -200,18 +204,20 @@ class ReducedDynamics:
         robot = self.robot
         x = np.asarray(x, dtype=float)
         qr, vr, ar = self.base_motion(t)
-        q = np.empty(robot.nq)
-        v = np.empty(robot.nv)
-        a = np.zeros(robot.nv)
+        q, v, a = self._q1, self._v1, self._a1
         q[self._base_q], q[self._arm_q] = qr, x[:m]
         v[self._base_v], v[self._arm_v] = vr, x[m:]
         a[self._base_v] = ar
-        tau0 = pin.rnea(robot.model, robot.data, q, v, a)[self._arm_v]
-        Mnn = pin.crba(robot.model, robot.data, q)[self._ix]
+        arm = self._arm_sel
+        tau0 = pin.rnea(robot.model, robot.data, q, v, a)[arm]
+        M = pin.crba(robot.model, robot.data, q)
+        Mnn = M[arm, arm] if isinstance(arm, slice) else M[self._ix]
         iu = self._triu
         Mnn[iu[1], iu[0]] = Mnn[iu]  # CRBA fills the upper triangle
-        acc = np.linalg.solve(Mnn, np.asarray(u, dtype=float) - tau0)
-        return np.concatenate([x[m:], acc])
+        out = np.empty(2 * m)
+        out[:m] = x[m:]
+        out[m:] = np.linalg.solve(Mnn, np.asarray(u, dtype=float) - tau0)
+        return out
 
     def jacobians(self, t: float, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """∂f/∂x (2m, 2m) and ∂f/∂u (2m, m) at one time."""

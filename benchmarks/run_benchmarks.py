@@ -1,0 +1,274 @@
+"""Benchmarks of maxload; writes BENCHMARKS.md.
+
+Usage::
+
+    python benchmarks/run_benchmarks.py [--repeats 5] [--out BENCHMARKS.md] [--quick]
+
+Every figure is a median of ``--repeats`` runs, and every optimisation is
+reported as a ratio against its own baseline measured in the same run (these
+machines are noisy).  Not part of the pass/fail test suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import platform
+import pstats
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import scipy
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from closed_form_case1 import ClosedFormCase1, closed_form_task  # noqa: E402
+
+import maxload  # noqa: E402
+from maxload.bvp import solve_tpbvp  # noqa: E402
+from maxload.task import task_from_dict  # noqa: E402
+
+
+def median_time(fn, repeats: int):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def solve_stats(task, payload, repeats, **kw) -> dict:
+    t, r = median_time(lambda: solve_tpbvp(task, payload, **kw), repeats)
+    return {
+        "time": t,
+        "nodes": r.nodes,
+        "newton": sum(a["iterations"] for a in r.attempts),
+        "rhs": r.n_rhs,
+        "jac": r.n_jac,
+        "success": r.success,
+        "attempts": len(r.attempts),
+    }
+
+
+def search_stats(task, repeats) -> dict:
+    t, r = median_time(lambda: maxload.max_payload(task), repeats)
+    return {
+        "time": t,
+        "payload": r.payload,
+        "probes": r.probes,
+        "newton": sum(p.iterations for p in r.history),
+    }
+
+
+#: Gravity of the mounted-arm tasks [m/s²].  With 9.81 m/s² along −z the UR5 task's TPBVP
+#: stops converging between 5 and 7 m/s² (by continuation in g), even without torque bounds:
+#: the extremals change character (the elbow swings through several radians); like Case 2 in
+#: the paper's setting, the scaling series runs in a horizontal plane of no gravity.
+GRAVITY = [0.0, 0.0, 0.0]
+
+
+def mounted_tasks(tmp: Path) -> dict:
+    """UR5 on a track and Panda on the planar base, with reachable joint boundary conditions."""
+    ur5 = tmp / "ur5_track.urdf"
+    maxload.mount("ur5", base="track", save_to=ur5)
+    panda = tmp / "panda_planar.urdf"
+    maxload.mount("panda", base="planar", save_to=panda)
+    common = {
+        "final_time": 2.0,
+        "cost": {},
+        "accuracy": {"epsilon": 1e-4},
+        "search": {"payload_min": 1.0, "accuracy": 0.25, "step": 4.0},
+    }
+    ur5_doc = {
+        **common,
+        "name": "ur5-track",
+        "robot": {
+            "urdf": str(ur5),
+            "payload_frame": "tool0",
+            "base_joints": ["track"],
+            "gravity": GRAVITY,
+        },
+        "base_motion": {"type": "track", "start": [0.0], "end": [0.5]},
+        "boundary": {
+            "q0": [0.0, -1.2, 1.2, -1.5, -1.57, 0.0],
+            "qf": [1.2, -1.0, 0.9, -1.4, -1.57, 0.3],
+        },
+        "actuators": {
+            "stall_torque": [150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
+            "no_load_speed": [3.15] * 6,
+        },
+        "cost": {"W2": [0.01] * 6, "R": [1e-4] * 6},
+    }
+    panda_doc = {
+        **common,
+        "name": "panda-planar",
+        "robot": {
+            "urdf": str(panda),
+            "payload_frame": "panda_hand_tcp",
+            "base_joints": ["base_x", "base_y", "base_yaw"],
+            "gravity": GRAVITY,
+        },
+        "base_motion": {
+            "type": "differential-drive",
+            "start": [0.0, 0.0],
+            "end": [0.6, 0.2],
+            "offset": 0.4,
+        },
+        "boundary": {
+            "q0": [0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8],
+            "qf": [0.8, 0.2, 0.0, -1.6, 0.0, 1.9, 0.8],
+        },
+        "actuators": {
+            "stall_torque": [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0],
+            "no_load_speed": [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61],
+        },
+        "cost": {"W2": [0.01] * 7, "R": [1e-4] * 7},
+    }
+    return {
+        "ur5-track": task_from_dict(ur5_doc, source=str(ur5)),
+        "panda-planar": task_from_dict(panda_doc, source=str(panda)),
+    }
+
+
+def profile_top(fn, n: int = 8) -> str:
+    pr = cProfile.Profile()
+    pr.enable()
+    fn()
+    pr.disable()
+    s = io.StringIO()
+    pstats.Stats(pr, stream=s).sort_stats("tottime").print_stats(n)
+    lines = [ln for ln in s.getvalue().splitlines() if ln.strip()]
+    start = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("ncalls"))
+    return "\n".join(lines[start : start + n + 1])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", default=str(HERE.parent / "BENCHMARKS.md"))
+    ap.add_argument("--quick", action="store_true", help="one repeat, no searches")
+    args = ap.parse_args(argv)
+    rep = 1 if args.quick else args.repeats
+
+    case1 = maxload.load_task("wheeled-2link")
+    closed = closed_form_task(case1)
+    _ = ClosedFormCase1(case1.base_motion, 0.0).fns  # build (sympy) outside the timings
+    rows = {}
+    rows["case1 solve, analytic fun_jac"] = solve_stats(case1, 10.0, rep)
+    rows["case1 solve, fun_jac=None"] = solve_stats(case1, 10.0, rep, analytic_jacobian=False)
+    rows["case1 solve, closed-form model"] = solve_stats(closed, 10.0, rep)
+    warm = solve_tpbvp(case1, 10.0)
+    rows["case1 warm solve 10 -> 10.5 kg"] = solve_stats(case1, 10.5, rep, guess=warm)
+
+    searches = {}
+    if not args.quick:
+        searches["wheeled-2link"] = search_stats(case1, rep)
+        searches["wheeled-2link, closed-form model"] = search_stats(closed, rep)
+        searches["puma-track"] = search_stats(maxload.load_task("puma-track"), max(1, rep // 2))
+
+    scaling = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        tasks = {"wheeled-2link": case1, "puma-track": maxload.load_task("puma-track")}
+        tasks.update(mounted_tasks(Path(tmp)))
+        for name, task in tasks.items():
+            scaling[name] = {"m": task.m, **solve_stats(task, 2.0, rep)}
+
+    # cost against mesh size: Case 1 solves on fixed meshes (one Newton solve each)
+    mesh = {}
+    prob = case1.problem(10.0)
+    ref = solve_tpbvp(case1, 10.0)
+    for nodes in (50, 100, 200, 400, 800):
+        tt = np.linspace(0.0, case1.final_time, nodes)
+        yy = ref.raw.sol(tt)
+        t0 = time.perf_counter()
+        for _ in range(rep):
+            prob.jac(tt, yy)
+            prob.rhs(tt, yy)
+        mesh[nodes] = (time.perf_counter() - t0) / rep
+
+    prof = profile_top(lambda: solve_tpbvp(case1, 10.0))
+
+    base = rows["case1 solve, fun_jac=None"]["time"]
+    lines = [
+        "# Benchmarks",
+        "",
+        f"`python benchmarks/run_benchmarks.py --repeats {args.repeats}` on "
+        f"{time.strftime('%Y-%m-%d')}: maxload {maxload.__version__}, Pinocchio "
+        f"{pin.__version__}, NumPy {np.__version__}, SciPy {scipy.__version__}, Python "
+        f"{platform.python_version()}, 2 cores. Medians of {rep} runs; ratios against a "
+        "baseline measured in the same run.",
+        "",
+        "## One TPBVP solve (Case 1, 10 kg, cold start)",
+        "",
+        "| variant | time | ratio to fun_jac=None | nodes | Newton iterations | RHS evals "
+        "| Jacobian evals |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for k, r in rows.items():
+        lines.append(
+            f"| {k} | {r['time']:.3f} s | {r['time'] / base:.2f} | {r['nodes']} | "
+            f"{r['newton']} | {r['rhs']} | {r['jac']} |"
+        )
+    if searches:
+        lines += [
+            "",
+            "## Searches",
+            "",
+            "| task | time | payload | probes | Newton iterations |",
+            "|---|---|---|---|---|",
+        ]
+        for k, r in searches.items():
+            lines.append(
+                f"| {k} | {r['time']:.2f} s | {r['payload']:.4g} kg | {r['probes']} | "
+                f"{r['newton']} |"
+            )
+        ratio = (
+            searches["wheeled-2link"]["time"] / searches["wheeled-2link, closed-form model"]["time"]
+        )
+        lines += ["", f"Pinocchio-backed Case 1 search / closed-form search: **{ratio:.2f}**."]
+    lines += [
+        "",
+        "## Scaling with arm DoF (one cold solve at 2 kg)",
+        "",
+        "| robot | arm joints | time | nodes | Newton iterations | RHS evals | Jacobian "
+        "evals | converged |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for k, r in scaling.items():
+        lines.append(
+            f"| {k} | {r['m']} | {r['time']:.3f} s | {r['nodes']} | {r['newton']} | "
+            f"{r['rhs']} | {r['jac']} | {r['success']} |"
+        )
+    lines += [
+        "",
+        "## Cost of one RHS + Jacobian evaluation against mesh size (Case 1)",
+        "",
+        "| nodes | time | per node |",
+        "|---|---|---|",
+    ]
+    for n, t in mesh.items():
+        lines.append(f"| {n} | {1e3 * t:.1f} ms | {1e6 * t / n:.1f} µs |")
+    lines += [
+        "",
+        "## Profile of one Case 1 solve (cProfile, by own time)",
+        "",
+        "```",
+        prof,
+        "```",
+        "",
+    ]
+    Path(args.out).write_text("\n".join(lines) + "\n", encoding="utf-8")
+    print(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1024 @@
+"""Direct transcription of the maximum-payload problem: one NLP solved by IPOPT (issue 6).
+
+The indirect method (§4, :mod:`maxload.search`) fixes the payload, solves the
+Pontryagin TPBVP of a smooth surrogate cost (Eq. 25–33) and grows the payload
+(Fig. 1).  The direct method states the paper's *original* problem (§3,
+Eq. 11–14) as a single nonlinear programme and lets an NLP solver find the
+payload and the motion together:
+
+    maximise    m_p
+    over        m_p, and q_nr, v_nr, a_nr at every collocation point
+    subject to  q̇_nr = v_nr,  v̇_nr = a_nr                  (collocation, below)
+                x(0) = x₀,  x(t_f) = x_f                     (Eq. 12–13)
+                U⁻(v_nr) ≤ RNEA_nr(q, v, a; m_p) ≤ U⁺(v_nr)    (Eq. 14, 24)
+                B⁻(v_r) ≤ RNEA_r(q, v, a; m_p) ≤ B⁺(v_r)       (base drive, when bounded)
+
+with the base coordinates ``q_r(t), v_r(t), a_r(t)`` prescribed by the task's
+base motion (§2.1) and ``q = [q_r, q_nr]`` etc.  This is the inverse-dynamics
+form: the arm torques are *eliminated*, ``u = RNEA_nr(q, v, a)`` (the arm rows
+of Eq. 7–8), so the controls of the NLP are the arm accelerations and the
+dynamics enter only through the torque-bound constraints.  The base drive's
+force is not a control; it is the base rows of RNEA along the motion, and its
+DC-motor bound is one more path constraint (Table III, Case 2).
+
+The payload enters linearly: RNEA is linear in the inertial parameters, so
+``RNEA(q, v, a; m_p) = τ₀ + m_p (τ₁ − τ₀)`` with ``τ₀``, ``τ₁`` the inverse
+dynamics of two copies of the robot carrying 0 kg and 1 kg.  Values and first
+derivatives come from Pinocchio (``rnea``, ``computeRNEADerivatives``).
+
+Discretisation
+--------------
+``nodes`` mesh points ``t_k = k t_f / (nodes − 1)``, uniform.
+
+* ``"trapezoidal"``: the collocation points are the nodes; per interval
+  ``q_{k+1} − q_k = h (v_k + v_{k+1}) / 2`` and ``v_{k+1} − v_k = h (a_k + a_{k+1}) / 2``.
+  Torque bounds at the nodes; the torque is linear between them.  Second order.
+* ``"hermite-simpson"`` (separated form): the collocation points are the nodes
+  and the interval midpoints (2·nodes − 1 points); per interval Simpson's rule
+  ``x_{k+1} − x_k = h (f_k + 4 f_c + f_{k+1}) / 6`` and the Hermite midpoint
+  ``x_c = (x_k + x_{k+1}) / 2 + h (f_k − f_{k+1}) / 8`` with ``x = [q, v]``,
+  ``f = [v, a]``.  Torque bounds at nodes and midpoints; the torque is
+  quadratic on each interval.  Fourth order where the solution is smooth.
+
+The collocation constraints are divided by h (so their residuals are
+velocities and accelerations) and the torque bounds by the stall torques
+(so they read ``−1 ≤ (τ + K₂ v) / K₁ ≤ 1``).
+
+The maximum-payload optimum is bang-bang (torques on their bounds, switching):
+across a switch the discrete torque ramps over one interval, so the discrete
+payload approaches the continuous one at second order in h for both schemes.
+
+Solver
+------
+IPOPT (interior point, sparse MUMPS factorisation, exact or quasi-Newton
+Hessian) through CasADi, whose PyPI wheels bundle IPOPT: no compiler and no
+system library needed.  The pip wheels of Pinocchio do not ship
+``pinocchio.casadi``, so the NLP is given to ``casadi.nlpsol`` as numpy
+callbacks (``casadi.Callback``) with its own constraint Jacobian (``jac_g``,
+analytic, from ``computeRNEADerivatives``) and Hessian of the Lagrangian
+(``hess_lag``).  Pinocchio's Python bindings do not expose second-order RNEA
+derivatives, so the Hessian is the forward difference of the analytic first
+derivatives contracted with the multipliers (``hessian="finite-difference"``,
+the default: block diagonal per collocation point, 2m extra
+``computeRNEADerivatives`` calls per point); ``hessian="limited-memory"``
+uses IPOPT's L-BFGS instead (it needs hundreds of iterations on Case 1 where
+the default needs about 20, and does not converge on the single link in 3000).
+scipy's ``trust-constr`` would also serve, but it is a pure-Python trust-region
+interior point with projected conjugate gradients, much slower on NLPs of a few
+thousand variables; SLSQP factors dense matrices.  CasADi is imported only when
+a problem is solved, so ``import maxload.direct`` stays light.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
+
+from maxload.bvp import TPBVPResult
+from maxload.errors import InvalidValueError
+from maxload.redundancy import quintic
+from maxload.verification import (
+    BOUND_TOLERANCE,
+    FINAL_ERROR_TOLERANCE,
+    Verification,
+    solution_control,
+)
+
+if TYPE_CHECKING:
+    from maxload.task import Task
+
+log = logging.getLogger(__name__)
+
+#: Transcription schemes.
+METHODS = ("trapezoidal", "hermite-simpson")
+#: Hessian options.
+HESSIANS = ("finite-difference", "limited-memory")
+#: Default number of mesh nodes.
+DEFAULT_NODES = 100
+#: Default IPOPT tolerance (``tol`` and ``constr_viol_tol``; constraints scaled as above) [1].
+DIRECT_TOLERANCE = 1e-8
+#: Relative forward-difference step of the Hessian of the Lagrangian [1].
+FD_STEP = 1e-7
+#: Integration tolerances of :func:`verify_direct`.
+REPLAY_RTOL = 1e-10
+REPLAY_ATOL = 1e-12
+
+#: IPOPT return statuses → (status code, success).
+_IPOPT_STATUS: dict[str, tuple[int, bool]] = {
+    "Solve_Succeeded": (0, True),
+    "Solved_To_Acceptable_Level": (1, True),
+    "Infeasible_Problem_Detected": (2, False),
+    "Maximum_Iterations_Exceeded": (3, False),
+    "Maximum_CpuTime_Exceeded": (3, False),
+    "Maximum_WallTime_Exceeded": (3, False),
+}
+
+
+# ---------------------------------------------------------------------- result
+@dataclass
+class DirectResult:
+    """Result of :func:`max_payload_direct` (scipy ``OptimizeResult`` habits).
+
+    Attributes
+    ----------
+    success : bool
+        IPOPT converged (to its tolerance, or to its acceptable level).
+    status : int
+        0 solved, 1 solved to the acceptable level, 2 infeasible problem
+        detected, 3 iteration or time limit, 4 any other IPOPT failure.
+    message : str
+        IPOPT's return status.
+    payload : float [kg]
+        The maximum payload m_p of the discrete problem.
+    final_time : float [s]
+    method : str
+        ``"trapezoidal"`` or ``"hermite-simpson"``.
+    nodes : int
+        Mesh nodes (``points`` counts the collocation points: nodes, plus the
+        midpoints for Hermite–Simpson).
+    t : (P,) [s]
+        Collocation points.
+    q, v : (m, P) [rad, rad/s]
+        Arm positions and velocities.
+    a : (m, P) [rad/s²]
+        Arm accelerations.
+    u : (m, P) [N·m]
+        Arm torques, RNEA_nr(q, v, a; m_p).
+    upper, lower : (m, P) [N·m]
+        Torque bounds U±(v).
+    base_force : (n_base, P) [N or N·m]
+        Base rows of RNEA: what the base drive supplies.
+    base_upper, base_lower : (n_base, P) or None
+        The base drive's bounds when the task gives them.
+    iterations : int
+        IPOPT iterations.
+    solve_time : float [s]
+        Wall time of the whole call (building, solving, packaging).
+    constraint_violation : float
+        Largest violation of the scaled NLP constraints at the solution [1].
+    multipliers : dict
+        NLP multipliers (CasADi's sign convention: the Lagrangian is
+        ``−m_p + λ_gᵀ g + λ_xᵀ w``): ``"collocation"`` (rows per interval,
+        nodes − 1), on the collocation residuals divided by h [kg·s/rad,
+        kg·s²/rad], rows ``[q, v]`` (trapezoidal) or ``[q Simpson, q Hermite,
+        v Simpson, v Hermite]`` (m each); ``"torque"`` (m, P) [kg/(N·m)] and ``"base"`` (n_base, P)
+        or None [kg/N], on the unscaled torque bounds (> 0: upper bound
+        active, < 0: lower); ``"x"`` (n_w,) on the variable bounds.
+    n_variables, n_constraints : int
+    hessian : str
+    stats : dict
+        IPOPT's statistics (iteration counts, timings, return status).
+    task_name : str
+    """
+
+    success: bool
+    status: int
+    message: str
+    payload: float
+    final_time: float
+    method: str
+    nodes: int
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    u: np.ndarray
+    upper: np.ndarray
+    lower: np.ndarray
+    base_force: np.ndarray
+    iterations: int
+    solve_time: float
+    constraint_violation: float
+    multipliers: dict[str, Any] = field(default_factory=dict)
+    base_upper: np.ndarray | None = None
+    base_lower: np.ndarray | None = None
+    n_variables: int = 0
+    n_constraints: int = 0
+    hessian: str = "finite-difference"
+    stats: dict[str, Any] = field(default_factory=dict)
+    task_name: str = ""
+
+    @property
+    def points(self) -> int:
+        """Number of collocation points P."""
+        return int(self.t.size)
+
+    def torque(self, t: float | np.ndarray) -> np.ndarray:
+        """The transcription's torque at times t, (m,) or (m, N) [N·m].
+
+        Piecewise linear between the nodes (trapezoidal), piecewise quadratic
+        through node, midpoint and node (Hermite–Simpson): the control the
+        scheme assumes, and the one :func:`verify_direct` applies open loop.
+        """
+        return _piecewise(self.t, self.u, self.method, t)
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """The arm acceleration interpolated like :meth:`torque`, (m,) or (m, N) [rad/s²]."""
+        return _piecewise(self.t, self.a, self.method, t)
+
+    def state(self, t: float | np.ndarray) -> np.ndarray:
+        """x = [q, v] at times t by cubic Hermite interpolation, (2m,) or (2m, N)."""
+        spline = CubicHermiteSpline(
+            self.t, np.vstack([self.q, self.v]), np.vstack([self.v, self.a]), axis=1
+        )
+        return spline(np.clip(t, self.t[0], self.t[-1]))
+
+    def summary(self) -> dict:
+        """JSON-friendly summary (no arrays)."""
+        return {
+            "success": bool(self.success),
+            "status": int(self.status),
+            "message": self.message,
+            "payload": float(self.payload),
+            "final_time": float(self.final_time),
+            "method": self.method,
+            "nodes": int(self.nodes),
+            "points": self.points,
+            "iterations": int(self.iterations),
+            "solve_time": float(self.solve_time),
+            "constraint_violation": float(self.constraint_violation),
+            "n_variables": int(self.n_variables),
+            "n_constraints": int(self.n_constraints),
+            "hessian": self.hessian,
+        }
+
+
+def _piecewise(tp: np.ndarray, y: np.ndarray, method: str, t: float | np.ndarray) -> np.ndarray:
+    """Evaluate node values y (k, P) as the scheme's control interpolant at times t."""
+    scalar = np.ndim(t) == 0
+    tt = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), tp[0], tp[-1])
+    if method == "trapezoidal":
+        k = np.clip(np.searchsorted(tp, tt, side="right") - 1, 0, tp.size - 2)
+        w = (tt - tp[k]) / (tp[k + 1] - tp[k])
+        out = y[:, k] * (1.0 - w) + y[:, k + 1] * w
+    else:
+        nodes = tp[::2]
+        k = np.clip(np.searchsorted(nodes, tt, side="right") - 1, 0, nodes.size - 2)
+        s = (tt - nodes[k]) / (nodes[k + 1] - nodes[k])  # in [0, 1]; midpoint at 1/2
+        l0 = 2.0 * (s - 0.5) * (s - 1.0)
+        lc = -4.0 * s * (s - 1.0)
+        l1 = 2.0 * s * (s - 0.5)
+        out = y[:, 2 * k] * l0 + y[:, 2 * k + 1] * lc + y[:, 2 * k + 2] * l1
+    return out[:, 0] if scalar else out
+
+
+# --------------------------------------------------------------- the problem
+class DirectTranscription:
+    """The maximum-payload NLP of one task on one mesh (build and inspect; no solving).
+
+    Variables ``w = [m_p, z_0, …, z_{P−1}]`` with ``z_j = [q_j, v_j, a_j]`` (3m
+    each) at the collocation points; constraints ``g = [collocation (linear);
+    torque bounds at every point]``, see the module docstring.
+
+    Parameters
+    ----------
+    task
+        The task (robot, base motion, boundary states, actuators, final time).
+    nodes
+        Mesh nodes, ≥ 3.
+    method
+        ``"trapezoidal"`` or ``"hermite-simpson"``.
+
+    Attributes
+    ----------
+    t : (P,) [s]
+        Collocation points.
+    n_w, n_g, n_lin : int
+        Variables, constraints, and linear (collocation) constraints.
+    lbw, ubw : (n_w,)
+        Variable bounds (boundary states fixed; 0 ≤ m_p ≤ payload_max).
+    lbg, ubg : (n_g,)
+        Constraint bounds.
+    jac_rows, jac_cols, hess_rows, hess_cols : int arrays
+        Sparsity of the constraint Jacobian and of the upper triangle of the
+        Hessian of the Lagrangian, in the order of :meth:`jacobian` and
+        :meth:`hessian`.
+    """
+
+    def __init__(self, task: Task, nodes: int = DEFAULT_NODES, method: str = "trapezoidal") -> None:
+        if method not in METHODS:
+            raise InvalidValueError("method", method, f"one of {list(METHODS)}")
+        if isinstance(nodes, bool) or not isinstance(nodes, int | np.integer) or nodes < 3:
+            raise InvalidValueError("nodes", nodes, "an integer ≥ 3")
+        self.task = task
+        self.method = method
+        self.nodes = int(nodes)
+        robot = task.robot
+        self.m = m = robot.n_arm
+        self.final_time = tf = float(task.final_time)
+        # robot copies carrying 0 kg, 1 kg and the current iterate's payload
+        self._robots = [robot.copy(), robot.copy(), robot.copy()]
+        self._robots[0].set_payload(0.0)
+        self._robots[1].set_payload(1.0)
+        self._mp_robot = self._robots[2]
+        self._mp_robot.set_payload(0.0)
+        self.P = P = self.nodes if method == "trapezoidal" else 2 * self.nodes - 1
+        self.t = np.linspace(0.0, tf, P)
+        self.h = tf / (self.nodes - 1)
+        qr, vr, ar = task.base_motion(self.t)
+        self._Q = np.zeros((P, robot.nq))
+        self._V = np.zeros((P, robot.nv))
+        self._A = np.zeros((P, robot.nv))
+        self._Q[:, robot.base_q] = np.asarray(qr).T
+        self._V[:, robot.base_v] = np.asarray(vr).T
+        self._A[:, robot.base_v] = np.asarray(ar).T
+        self.v_base = np.asarray(vr, dtype=float).reshape(robot.n_base, P)
+        self._arm_q, self._arm_v = robot.arm_q, robot.arm_v
+        # variables
+        self.n_w = 1 + 3 * m * P
+        base = 1 + 3 * m * np.arange(P)[:, None]
+        self.iq = base + np.arange(m)
+        self.iv = base + m + np.arange(m)
+        self.ia = base + 2 * m + np.arange(m)
+        self.lbw = np.full(self.n_w, -np.inf)
+        self.ubw = np.full(self.n_w, np.inf)
+        self.lbw[0], self.ubw[0] = 0.0, float(task.search.payload_max)
+        for j, x in ((0, task.x0), (P - 1, task.xf)):
+            self.lbw[self.iq[j]] = self.ubw[self.iq[j]] = x[:m]
+            self.lbw[self.iv[j]] = self.ubw[self.iv[j]] = x[m:]
+        # rows of RNEA that are bounded: the arm's, then the base drive's
+        self.bounded_base = task.base_actuators is not None and robot.n_base > 0
+        self.rows = np.concatenate([robot.arm_v, robot.base_v if self.bounded_base else []])
+        self.rows = self.rows.astype(int)
+        self.n_c = self.rows.size
+        k1 = [task.actuators.k1]
+        k2 = [task.actuators.k2]
+        if self.bounded_base:
+            k1.append(task.base_actuators.k1)
+            k2.append(task.base_actuators.k2)
+        self.k1 = np.concatenate(k1)
+        self.k2 = np.concatenate(k2)
+        self._build_linear()
+        self.n_g = self.n_lin + self.n_c * P
+        # torque bounds: −1 ≤ (τ + K₂ v) / K₁ ≤ 1; the base velocity is known, so its term
+        # moves into the bounds
+        lb = -np.ones((P, self.n_c))
+        ub = np.ones((P, self.n_c))
+        if self.bounded_base:
+            shift = (
+                task.base_actuators.k2[:, None] * self.v_base / task.base_actuators.k1[:, None]
+            ).T
+            lb[:, m:] -= shift
+            ub[:, m:] -= shift
+        self.lbg = np.concatenate([np.zeros(self.n_lin), lb.ravel()])
+        self.ubg = np.concatenate([np.zeros(self.n_lin), ub.ravel()])
+        self._build_sparsity()
+        # flat indices of the (bounded rows × arm columns) blocks of the nv × nv derivatives
+        nv = robot.nv
+        r, c = np.meshgrid(self.rows, robot.arm_v, indexing="ij")
+        self._rc = (r * nv + c).ravel()
+        self._rc_sym = (np.minimum(r, c) * nv + np.maximum(r, c)).ravel()
+        self._rc_shape = (self.n_c, m)
+        self.n_constraint_evals = 0
+        self.n_jacobian_evals = 0
+        self.n_hessian_evals = 0
+
+    # ------------------------------------------------------------ structure
+    def _build_linear(self) -> None:
+        m, h = self.m, self.h
+        rows: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+        vals: list[np.ndarray] = []
+        row = 0
+
+        def add(terms: list[tuple[np.ndarray, float]]) -> None:
+            nonlocal row
+            for idx, c in terms:
+                rows.append(row + np.arange(m))
+                cols.append(idx)
+                vals.append(np.full(m, c))
+            row += m
+
+        iq, iv, ia = self.iq, self.iv, self.ia
+        if self.method == "trapezoidal":
+            self.collocation_rows = 2 * m
+            for k in range(self.nodes - 1):
+                add([(iq[k + 1], 1 / h), (iq[k], -1 / h), (iv[k], -0.5), (iv[k + 1], -0.5)])
+                add([(iv[k + 1], 1 / h), (iv[k], -1 / h), (ia[k], -0.5), (ia[k + 1], -0.5)])
+        else:
+            self.collocation_rows = 4 * m
+            for k in range(self.nodes - 1):
+                a, c, b = 2 * k, 2 * k + 1, 2 * k + 2
+                for x, f in ((iq, iv), (iv, ia)):
+                    add(
+                        [
+                            (x[b], 1 / h),
+                            (x[a], -1 / h),
+                            (f[a], -1 / 6),
+                            (f[c], -4 / 6),
+                            (f[b], -1 / 6),
+                        ]
+                    )
+                    add(
+                        [
+                            (x[c], 1 / h),
+                            (x[a], -0.5 / h),
+                            (x[b], -0.5 / h),
+                            (f[a], -1 / 8),
+                            (f[b], 1 / 8),
+                        ]
+                    )
+        self.n_lin = row
+        self._lin_rows = np.concatenate(rows)
+        self._lin_cols = np.concatenate(cols)
+        self._lin_vals = np.concatenate(vals)
+
+    def _build_sparsity(self) -> None:
+        m, P, n_c = self.m, self.P, self.n_c
+        # nonlinear Jacobian block of point j: rows n_c × columns [m_p, q_j, v_j, a_j]
+        zc = np.hstack([self.iq, self.iv, self.ia])  # (P, 3m)
+        cols = np.hstack([np.zeros((P, 1), dtype=int), zc])  # (P, 1 + 3m)
+        r = self.n_lin + n_c * np.arange(P)[:, None] + np.arange(n_c)  # (P, n_c)
+        nl_rows = np.repeat(r[:, :, None], 1 + 3 * m, axis=2)
+        nl_cols = np.repeat(cols[:, None, :], n_c, axis=1)
+        self.jac_rows = np.concatenate([self._lin_rows, nl_rows.ravel()])
+        self.jac_cols = np.concatenate([self._lin_cols, nl_cols.ravel()])
+        # Hessian of the Lagrangian, upper triangle: (m_p, z_j) and the structurally non-zero
+        # entries of the z_j block (τ is linear in a and M does not depend on v)
+        kind = np.repeat([0, 1, 2], m)  # q, v, a
+        ii, jj = np.triu_indices(3 * m)
+        keep = ~((kind[ii] >= 1) & (kind[jj] == 2))
+        self._hb_i, self._hb_j = ii[keep], jj[keep]
+        h_rows = [np.zeros((P, 3 * m), dtype=int), zc[:, self._hb_i]]
+        h_cols = [zc, zc[:, self._hb_j]]
+        self.hess_rows = np.hstack(h_rows).ravel()
+        self.hess_cols = np.hstack(h_cols).ravel()
+
+    # ------------------------------------------------------------ variables
+    def unpack(self, w: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``(m_p [kg], q (m, P) [rad], v (m, P) [rad/s], a (m, P) [rad/s²])`` from w."""
+        w = np.asarray(w, dtype=float)
+        return float(w[0]), w[self.iq].T.copy(), w[self.iv].T.copy(), w[self.ia].T.copy()
+
+    def pack(self, payload: float, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """w from m_p [kg] and (m, P) arrays of q, v, a."""
+        w = np.empty(self.n_w)
+        w[0] = payload
+        w[self.iq] = np.asarray(q).T
+        w[self.iv] = np.asarray(v).T
+        w[self.ia] = np.asarray(a).T
+        return w
+
+    def initial_guess(self, warm_start: TPBVPResult | DirectResult | None = None) -> np.ndarray:
+        """w₀: the rest-to-rest quintic from x₀ to x_f at m_p,min, or a previous solution.
+
+        A :class:`~maxload.bvp.TPBVPResult` is interpolated with solve_bvp's
+        interpolant; its torque (Eq. 32) is turned into accelerations by the
+        reduced dynamics at its payload.  A :class:`DirectResult` (another mesh
+        or scheme) is interpolated by :meth:`DirectResult.state` and
+        :meth:`DirectResult.acceleration`.
+        """
+        task, m, t = self.task, self.m, self.t
+        if warm_start is None:
+            s, ds, dds = quintic(t, self.final_time)
+            q0, qf = task.x0[:m], task.xf[:m]
+            d = (qf - q0)[:, None]
+            return self.pack(task.search.payload_min, q0[:, None] + d * s, d * ds, d * dds)
+        if isinstance(warm_start, DirectResult):
+            x = warm_start.state(t)
+            return self.pack(warm_start.payload, x[:m], x[m:], warm_start.acceleration(t))
+        if isinstance(warm_start, TPBVPResult):
+            if abs(warm_start.final_time - self.final_time) > 1e-9:
+                raise InvalidValueError(
+                    "warm_start.final_time", warm_start.final_time, f"{self.final_time} s"
+                )
+            y = warm_start.raw.sol(t)
+            q, v = y[:m], y[m : 2 * m]
+            u = solution_control(task, warm_start, t)
+            problem = task.problem(warm_start.payload)
+            a = problem.dynamics.evaluate(t, q, v, u, derivatives=False).a
+            return self.pack(warm_start.payload, q, v, a)
+        raise InvalidValueError(
+            "warm_start", type(warm_start).__name__, "a TPBVPResult, a DirectResult or None"
+        )
+
+    # ------------------------------------------------------------ evaluation
+    def _configurations(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        Q, V, A = self._Q.copy(), self._V.copy(), self._A.copy()
+        Q[:, self._arm_q] = w[self.iq]
+        V[:, self._arm_v] = w[self.iv]
+        A[:, self._arm_v] = w[self.ia]
+        return Q, V, A
+
+    def _set_payload(self, mp: float) -> None:
+        mp = max(float(mp), 0.0)
+        if mp != self._mp_robot.payload:
+            self._mp_robot.set_payload(mp)
+
+    def inverse_dynamics(self, w: np.ndarray) -> np.ndarray:
+        """RNEA(q, v, a; m_p) at every collocation point, (P, nv) [N·m or N]."""
+        w = np.asarray(w, dtype=float)
+        Q, V, A = self._configurations(w)
+        r0, r1 = self._robots[0], self._robots[1]
+        tau = np.empty((self.P, self._V.shape[1]))
+        mp = float(w[0])
+        for j in range(self.P):
+            t0 = pin.rnea(r0.model, r0.data, Q[j], V[j], A[j])
+            t1 = pin.rnea(r1.model, r1.data, Q[j], V[j], A[j])
+            tau[j] = t0 + mp * (t1 - t0)
+        return tau
+
+    def constraints(self, w: np.ndarray) -> np.ndarray:
+        """g(w), (n_g,): collocation residuals / h, then (τ + K₂ v) / K₁ per point."""
+        self.n_constraint_evals += 1
+        w = np.asarray(w, dtype=float).ravel()
+        lin = np.bincount(
+            self._lin_rows, weights=self._lin_vals * w[self._lin_cols], minlength=self.n_lin
+        )
+        tau = self.inverse_dynamics(w)[:, self.rows]
+        tau[:, : self.m] += self.k2[: self.m] * w[self.iv]
+        return np.concatenate([lin, (tau / self.k1).ravel()])
+
+    def _derivatives(
+        self, model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """τ[rows], ∂τ/∂q, ∂τ/∂v, ∂τ/∂a = M, each (n_c, m): bounded rows × arm columns."""
+        dq, dv, M = pin.computeRNEADerivatives(model, data, q, v, a)
+        shape = self._rc_shape
+        return (
+            data.tau[self.rows],
+            dq.ravel()[self._rc].reshape(shape),
+            dv.ravel()[self._rc].reshape(shape),
+            M.ravel()[self._rc_sym].reshape(shape),  # Pinocchio fills M's upper triangle
+        )
+
+    def jacobian(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g(w), ∂g/∂w values in the order of ``jac_rows``, ``jac_cols``)."""
+        self.n_jacobian_evals += 1
+        w = np.asarray(w, dtype=float).ravel()
+        m, P, n_c = self.m, self.P, self.n_c
+        mp = float(w[0])
+        Q, V, A = self._configurations(w)
+        r0, r1 = self._robots[0], self._robots[1]
+        blocks = np.empty((P, n_c, 1 + 3 * m))
+        tau = np.empty((P, n_c))
+        for j in range(P):
+            t0, q0, v0, a0 = self._derivatives(r0.model, r0.data, Q[j], V[j], A[j])
+            t1, q1, v1, a1 = self._derivatives(r1.model, r1.data, Q[j], V[j], A[j])
+            tau[j] = t0 + mp * (t1 - t0)
+            blocks[j, :, 0] = t1 - t0
+            blocks[j, :, 1 : 1 + m] = q0 + mp * (q1 - q0)
+            blocks[j, :, 1 + m : 1 + 2 * m] = v0 + mp * (v1 - v0)
+            blocks[j, :, 1 + 2 * m :] = a0 + mp * (a1 - a0)
+        idx = np.arange(m)
+        blocks[:, idx, 1 + m + idx] += self.k2[:m]
+        tau[:, :m] += self.k2[:m] * w[self.iv]
+        blocks /= self.k1[None, :, None]
+        lin = np.bincount(
+            self._lin_rows, weights=self._lin_vals * w[self._lin_cols], minlength=self.n_lin
+        )
+        g = np.concatenate([lin, (tau / self.k1).ravel()])
+        return g, np.concatenate([self._lin_vals, blocks.ravel()])
+
+    def hessian(self, w: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
+        """Upper triangle of ∇²(λ_gᵀ g) in the order of ``hess_rows``, ``hess_cols``.
+
+        Per point j, with μ = λ_j / K₁ and G(z) = (∂τ/∂z)ᵀ μ (analytic):
+        ∂²/∂z² is the forward difference of G over q and v (the a-columns follow
+        by symmetry, τ being linear in a), and ∂²/∂m_p∂z = (∂(τ₁ − τ₀)/∂z)ᵀ μ.
+        """
+        self.n_hessian_evals += 1
+        w = np.asarray(w, dtype=float).ravel()
+        lam = np.asarray(lam_g, dtype=float).ravel()[self.n_lin :].reshape(self.P, self.n_c)
+        mu = lam / self.k1
+        m, P = self.m, self.P
+        mp = float(w[0])
+        self._set_payload(mp)
+        Q, V, A = self._configurations(w)
+        r0, r1, rm = self._robots
+        cross = np.empty((P, 3 * m))
+        block = np.empty((P, self._hb_i.size))
+        arm_q, arm_v = self._arm_q, self._arm_v
+
+        def grad(
+            model: pin.Model,
+            data: pin.Data,
+            q: np.ndarray,
+            v: np.ndarray,
+            a: np.ndarray,
+            mu_j: np.ndarray,
+        ) -> np.ndarray:
+            _, dq, dv, M = self._derivatives(model, data, q, v, a)
+            return np.concatenate([dq.T @ mu_j, dv.T @ mu_j, M.T @ mu_j])
+
+        H = np.empty((3 * m, 3 * m))
+        for j in range(P):
+            mu_j = mu[j]
+            if not np.any(mu_j):
+                cross[j] = 0.0
+                block[j] = 0.0
+                continue
+            q, v, a = Q[j], V[j], A[j]
+            g0 = grad(r0.model, r0.data, q, v, a, mu_j)
+            g1 = grad(r1.model, r1.data, q, v, a, mu_j)
+            cross[j] = g1 - g0
+            gm = g0 + rm.payload * cross[j]
+            for k in range(m):
+                qk = q.copy()
+                dk = FD_STEP * max(1.0, abs(qk[arm_q[k]]))
+                qk[arm_q[k]] += dk
+                H[:, k] = (grad(rm.model, rm.data, qk, v, a, mu_j) - gm) / dk
+                vk = v.copy()
+                dk = FD_STEP * max(1.0, abs(vk[arm_v[k]]))
+                vk[arm_v[k]] += dk
+                H[:, m + k] = (grad(rm.model, rm.data, q, vk, a, mu_j) - gm) / dk
+            H[: 2 * m, 2 * m :] = H[2 * m :, : 2 * m].T
+            H[: 2 * m, : 2 * m] = 0.5 * (H[: 2 * m, : 2 * m] + H[: 2 * m, : 2 * m].T)
+            block[j] = H[self._hb_i, self._hb_j]
+        return np.hstack([cross, block]).ravel()
+
+    def violation(self, w: np.ndarray) -> float:
+        """Largest violation of the (scaled) constraints and variable bounds at w."""
+        w = np.asarray(w, dtype=float).ravel()
+        g = self.constraints(w)
+        viol = np.concatenate([self.lbg - g, g - self.ubg, self.lbw - w, w - self.ubw, [0.0]])
+        return float(np.max(viol[np.isfinite(viol)]))
+
+
+# ------------------------------------------------------------- CasADi glue
+def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
+    """CasADi callbacks for g, jac_g and hess_lag (imported here: casadi is heavy)."""
+    import casadi as ca
+
+    def ccs(rows: np.ndarray, cols: np.ndarray, nrow: int, ncol: int) -> tuple[Any, np.ndarray]:
+        order = np.lexsort((rows, cols))
+        colind = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=ncol))])
+        sp = ca.Sparsity(nrow, ncol, colind.tolist(), rows[order].tolist())
+        return sp, order
+
+    jac_sp, jac_order = ccs(prob.jac_rows, prob.jac_cols, prob.n_g, prob.n_w)
+    hess_sp, hess_order = ccs(prob.hess_rows, prob.hess_cols, prob.n_w, prob.n_w)
+    x_sp = ca.Sparsity.dense(prob.n_w, 1)
+    g_sp = ca.Sparsity.dense(prob.n_g, 1)
+    p_sp = ca.Sparsity.dense(0, 1)
+    f_sp = ca.Sparsity.dense(1, 1)
+
+    class _Numpy(ca.Callback):
+        def __init__(
+            self, name: str, ins: list, outs: list, fn: Callable, jacobian: Any = None
+        ) -> None:
+            ca.Callback.__init__(self)
+            self._ins, self._outs, self._fn, self._jacobian = ins, outs, fn, jacobian
+            self.construct(name, {})
+
+        def has_jacobian(self) -> bool:
+            return self._jacobian is not None
+
+        def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> Any:
+            # CasADi asks for d(output)/d(input) of the one-input, one-output g callback
+            xs = ca.MX.sym(inames[0], x_sp)
+            gs = ca.MX.sym(inames[1], g_sp)
+            jac = self._jacobian(xs, ca.MX(0, 1))[1]
+            return ca.Function(name, [xs, gs], [jac], inames, onames, opts)
+
+        def get_n_in(self) -> int:
+            return len(self._ins)
+
+        def get_n_out(self) -> int:
+            return len(self._outs)
+
+        def get_sparsity_in(self, i: int) -> Any:
+            return self._ins[i]
+
+        def get_sparsity_out(self, i: int) -> Any:
+            return self._outs[i]
+
+        def eval(self, args: list) -> list:
+            arrays = [np.asarray(a.nonzeros(), dtype=float) for a in args]
+            return [ca.DM(sp, out) for sp, out in zip(self._outs, self._fn(*arrays), strict=True)]
+
+    def g_fn(x: np.ndarray) -> list[np.ndarray]:
+        return [prob.constraints(x)]
+
+    def jac_fn(x: np.ndarray, _p: np.ndarray) -> list[np.ndarray]:
+        g, vals = prob.jacobian(x)
+        return [g, vals[jac_order]]
+
+    def hess_fn(
+        x: np.ndarray, _p: np.ndarray, _lam_f: np.ndarray, lam_g: np.ndarray
+    ) -> list[np.ndarray]:
+        return [prob.hessian(x, lam_g)[hess_order]]
+
+    jac_cb = _Numpy("direct_jac_g", [x_sp, p_sp], [g_sp, jac_sp], jac_fn)
+    g_cb = _Numpy("direct_g", [x_sp], [g_sp], g_fn, jacobian=jac_cb)
+    hess_cb = _Numpy("direct_hess_lag", [x_sp, p_sp, f_sp, g_sp], [hess_sp], hess_fn)
+    return g_cb, jac_cb, hess_cb
+
+
+# ------------------------------------------------------------------- solve
+def max_payload_direct(
+    task: Task,
+    nodes: int = DEFAULT_NODES,
+    *,
+    method: Literal["trapezoidal", "hermite-simpson"] = "trapezoidal",
+    tol: float = DIRECT_TOLERANCE,
+    max_iter: int = 3000,
+    warm_start: TPBVPResult | DirectResult | None = None,
+    hessian: Literal["finite-difference", "limited-memory"] = "finite-difference",
+    verbose: bool = False,
+    ipopt_options: dict[str, Any] | None = None,
+) -> DirectResult:
+    """The maximum payload by direct transcription and IPOPT (see the module docstring).
+
+    Parameters
+    ----------
+    task
+        The task.
+    nodes
+        Mesh nodes (uniform), ≥ 3.
+    method
+        ``"trapezoidal"`` or ``"hermite-simpson"``.
+    tol
+        IPOPT's ``tol`` and ``constr_viol_tol`` [1] (constraints scaled: torque
+        bounds by the stall torques, collocation residuals divided by h).
+    max_iter
+        IPOPT iteration limit.
+    warm_start
+        A TPBVP solution (interpolated: q, v, and the torques turned into
+        accelerations) or a previous direct solution; default the quintic
+        rest-to-rest guess at ``task.search.payload_min``.
+    hessian
+        ``"finite-difference"`` (of the analytic Jacobian; default) or
+        ``"limited-memory"`` (IPOPT's L-BFGS).
+    verbose
+        Let IPOPT print its iterations.
+    ipopt_options
+        Extra IPOPT options (e.g. ``{"mu_strategy": "monotone"}``).
+
+    Returns
+    -------
+    DirectResult
+        Non-convergence is a status (``success = False``), never an exception.
+    """
+    import casadi as ca
+
+    t_start = time.perf_counter()
+    if hessian not in HESSIANS:
+        raise InvalidValueError("hessian", hessian, f"one of {list(HESSIANS)}")
+    if not (np.isfinite(tol) and tol > 0):
+        raise InvalidValueError("tol", tol, "a tolerance > 0")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise InvalidValueError("max_iter", max_iter, "an integer ≥ 1")
+    prob = DirectTranscription(task, nodes, method)
+    w0 = np.clip(prob.initial_guess(warm_start), prob.lbw, prob.ubw)
+    g_cb, jac_cb, hess_cb = _casadi_functions(prob)
+    x = ca.MX.sym("w", prob.n_w)
+    opts: dict[str, Any] = {
+        "jac_g": jac_cb,
+        "print_time": False,
+        "calc_lam_p": False,
+        "ipopt": {
+            "tol": tol,
+            "constr_viol_tol": tol,
+            "max_iter": max_iter,
+            "print_level": 5 if verbose else 0,
+            "sb": "yes",
+            "mu_strategy": "adaptive",
+        },
+    }
+    if hessian == "finite-difference":
+        opts["hess_lag"] = hess_cb
+    else:
+        opts["ipopt"]["hessian_approximation"] = "limited-memory"
+    opts["ipopt"].update(ipopt_options or {})
+    solver = ca.nlpsol("max_payload_direct", "ipopt", {"x": x, "f": -x[0], "g": g_cb(x)}, opts)
+    sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
+    stats = solver.stats()
+    w = np.asarray(sol["x"]).ravel()
+    lam_g = np.asarray(sol["lam_g"]).ravel()
+    lam_x = np.asarray(sol["lam_x"]).ravel()
+    return_status = str(stats.get("return_status", "unknown"))
+    status, success = _IPOPT_STATUS.get(return_status, (4, False))
+    result = _package(prob, w, lam_g, lam_x, stats, status, success, return_status, hessian)
+    result.solve_time = time.perf_counter() - t_start
+    log.info(
+        "direct %s, %d nodes: m_p = %.5g kg, %s (%d iterations, %.2f s)",
+        method,
+        prob.nodes,
+        result.payload,
+        return_status,
+        result.iterations,
+        result.solve_time,
+    )
+    return result
+
+
+def _package(
+    prob: DirectTranscription,
+    w: np.ndarray,
+    lam_g: np.ndarray,
+    lam_x: np.ndarray,
+    stats: dict,
+    status: int,
+    success: bool,
+    message: str,
+    hessian: str,
+) -> DirectResult:
+    task, m = prob.task, prob.m
+    robot = task.robot
+    mp, q, v, a = prob.unpack(w)
+    tau = prob.inverse_dynamics(w)
+    u = tau[:, robot.arm_v].T.copy()
+    base_force = tau[:, robot.base_v].T.copy()
+    base_up = base_lo = None
+    if task.base_actuators is not None and robot.n_base:
+        base_up = task.base_actuators.upper(prob.v_base)
+        base_lo = task.base_actuators.lower(prob.v_base)
+    lam_c = lam_g[prob.n_lin :].reshape(prob.P, prob.n_c) / prob.k1
+    multipliers = {
+        "collocation": lam_g[: prob.n_lin].reshape(prob.nodes - 1, prob.collocation_rows).T,
+        "torque": lam_c[:, :m].T.copy(),
+        "base": lam_c[:, m:].T.copy() if prob.bounded_base else None,
+        "x": lam_x,
+    }
+    keep = ("iter_count", "return_status", "success", "t_wall_total", "n_call_nlp_f")
+    return DirectResult(
+        success=bool(success),
+        status=int(status),
+        message=message,
+        payload=mp,
+        final_time=prob.final_time,
+        method=prob.method,
+        nodes=prob.nodes,
+        t=prob.t.copy(),
+        q=q,
+        v=v,
+        a=a,
+        u=u,
+        upper=task.actuators.upper(v),
+        lower=task.actuators.lower(v),
+        base_force=base_force,
+        base_upper=base_up,
+        base_lower=base_lo,
+        iterations=int(stats.get("iter_count", 0)),
+        solve_time=0.0,
+        constraint_violation=prob.violation(w),
+        multipliers=multipliers,
+        n_variables=prob.n_w,
+        n_constraints=prob.n_g,
+        hessian=hessian,
+        stats={k: stats[k] for k in keep if k in stats},
+        task_name=task.name,
+    )
+
+
+# ----------------------------------------------------------------- replay
+@dataclass
+class DirectVerification(Verification):
+    """Outcome of :func:`verify_direct`: :class:`~maxload.verification.Verification` plus
+    the bound checks at the collocation points.
+
+    The NLP imposes the torque bounds at its collocation points only; between
+    them the scheme's torque (linear or quadratic) may leave the bounds.  The
+    inherited ``bound_violation``, ``simulated_bound_violation`` and
+    ``base_bound_violation`` are measured on the fine grid (between points too);
+    the fields below at the collocation points.
+
+    Attributes
+    ----------
+    point_bound_violation : float
+        Largest relative violation max(u − U⁺(v), U⁻(v) − u, 0) / K₁ of the arm
+        torques at the collocation points [1].
+    point_base_bound_violation : float
+        The same for the base drive (0 when the task gives no base bounds) [1].
+    """
+
+    point_bound_violation: float = 0.0
+    point_base_bound_violation: float = 0.0
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out["point_bound_violation"] = float(self.point_bound_violation)
+        out["point_base_bound_violation"] = float(self.point_base_bound_violation)
+        return out
+
+
+def verify_direct(
+    result: DirectResult,
+    task: Task | None = None,
+    grid_points: int = 2001,
+    *,
+    final_tolerance: float = FINAL_ERROR_TOLERANCE,
+) -> DirectVerification:
+    """Replay a direct solution open loop and check it (the counterpart of :func:`~maxload.verify`).
+
+    The torque the scheme assumes (:meth:`DirectResult.torque`: linear or
+    quadratic between collocation points) drives the reduced dynamics at the
+    result's payload from x₀, integrated interval by interval with DOP853
+    (rtol :data:`REPLAY_RTOL`), so the kinks of the control never fall inside
+    a step.  The final-state error against x_f shrinks with the mesh (second
+    order for the trapezoidal scheme; faster for Hermite–Simpson away from
+    switches).
+
+    Parameters
+    ----------
+    result
+        A direct solution.
+    task
+        Its task (default: the bundled task of ``result.task_name``).
+    grid_points
+        Points of the fine time grid for the bound checks between collocation points.
+    final_tolerance
+        Largest admissible final-state error [rad, rad/s, m, m/s].
+
+    Returns
+    -------
+    DirectVerification
+        ``passed`` when the final error is ≤ ``final_tolerance`` and the arm
+        and base bounds hold at the collocation points within
+        :data:`~maxload.verification.BOUND_TOLERANCE` of the stall torque (the
+        fine-grid violations are reported, not judged: they are the
+        discretisation's, and shrink with the mesh for the trapezoidal scheme).
+    """
+    if task is None:
+        from maxload.task import load_task
+
+        task = load_task(result.task_name)
+    m = result.q.shape[0]
+    problem = task.problem(result.payload, final_time=result.final_time)
+    dyn = problem.dynamics
+    breaks = result.t if result.method == "trapezoidal" else result.t[::2]
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return dyn.f(t, x, result.torque(t))
+
+    x = problem.x0.copy()
+    pieces = []
+    for k in range(breaks.size - 1):
+        sol = solve_ivp(
+            rhs,
+            (breaks[k], breaks[k + 1]),
+            x,
+            method="DOP853",
+            rtol=REPLAY_RTOL,
+            atol=REPLAY_ATOL,
+            dense_output=True,
+        )
+        if not sol.success:
+            return DirectVerification(
+                False,
+                np.inf,
+                np.full(2 * m, np.nan),
+                np.inf,
+                np.inf,
+                np.inf,
+                grid_points,
+                f"forward integration failed at t = {breaks[k]:.4g} s: {sol.message}",
+                np.inf,
+                np.inf,
+            )
+        pieces.append(sol.sol)
+        x = sol.y[:, -1]
+    grid = np.union1d(np.linspace(0.0, result.final_time, grid_points), result.t)
+    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
+    xs = np.empty((2 * m, grid.size))
+    for i in np.unique(k):
+        sel = k == i
+        xs[:, sel] = pieces[i](grid[sel])
+    u = result.torque(grid)
+    own_v = result.state(grid)[m:]
+    final_error = float(np.max(np.abs(x - problem.xf)))
+    viol = float(np.max(task.actuators.violation(u, own_v)))
+    sim_viol = float(np.max(task.actuators.violation(u, xs[m:])))
+    point_viol = float(np.max(task.actuators.violation(result.u, result.v)))
+    base_viol = point_base = 0.0
+    if task.base_actuators is not None and task.robot.n_base:
+        bf = dyn.base_force(grid, xs[:m], xs[m:], u)
+        base_viol = float(np.max(task.base_actuators.violation(bf, dyn.base_states(grid)[1])))
+        vr = dyn.base_states(result.t)[1]
+        point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
+    passed = (
+        final_error <= final_tolerance
+        and point_viol <= BOUND_TOLERANCE
+        and point_base <= BOUND_TOLERANCE
+    )
+    msg = (
+        f"final error {final_error:.2e} (≤ {final_tolerance:g}); bound violation at the "
+        f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
+        f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
+        f"on the simulated motion, {base_viol:.2e} for the base drive"
+    )
+    return DirectVerification(
+        passed, final_error, x, viol, sim_viol, base_viol, grid.size, msg, point_viol, point_base
+    )
+
+
+__all__ = [
+    "DEFAULT_NODES",
+    "DIRECT_TOLERANCE",
+    "HESSIANS",
+    "METHODS",
+    "DirectResult",
+    "DirectTranscription",
+    "DirectVerification",
+    "max_payload_direct",
+    "verify_direct",
+]
