@@ -174,6 +174,16 @@ def main(argv: list[str] | None = None) -> int:
         searches["wheeled-2link, closed-form model"] = search_stats(closed, rep)
         searches["puma-track"] = search_stats(maxload.load_task("puma-track"), max(1, rep // 2))
 
+    direct = {}
+    if not args.quick:
+        from maxload.direct import max_payload_direct
+
+        for name in ("wheeled-2link", "puma-track"):
+            task = maxload.load_task(name)
+            t_ind, r_ind = median_time(lambda task=task: maxload.max_payload(task), 1)
+            t_dir, r_dir = median_time(lambda task=task: max_payload_direct(task, nodes=100), rep)
+            direct[name] = (t_ind, r_ind.payload, t_dir, r_dir.payload, r_dir.iterations)
+
     scaling = {}
     with tempfile.TemporaryDirectory() as tmp:
         tasks = {"wheeled-2link": case1, "puma-track": maxload.load_task("puma-track")}

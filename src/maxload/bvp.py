@@ -47,7 +47,7 @@ BVP_TOLERANCE = 1e-3
 #: Tolerance on the boundary-condition residuals [rad, rad/s].
 BC_TOLERANCE = 1e-9
 #: Largest mesh solve_bvp may build [nodes].
-MAX_NODES = 2_500
+MAX_NODES = 1_000
 #: Nodes of the default initial mesh.
 INITIAL_NODES = 41
 #: Factors by which R is raised at the start of a continuation.

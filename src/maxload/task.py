@@ -47,7 +47,7 @@ import numpy as np
 
 from maxload.actuators import DCMotorBounds
 from maxload.dynamics import ReducedDynamics
-from maxload.errors import MaxloadError, TaskError, UnknownNameError
+from maxload.errors import InvalidValueError, MaxloadError, TaskError, UnknownNameError
 from maxload.pmp import PMPProblem
 from maxload.redundancy import (
     BaseMotion,
@@ -61,6 +61,14 @@ from maxload.redundancy import (
 from maxload.robot import BUNDLED_ROBOTS, Robot, load_robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+#: Admissible final times [s].
+FINAL_TIME_RANGE = (1e-3, 1e4)
+#: Largest magnitude of a coordinate, rate or gravity component [m, rad, m/s, rad/s, m/s²].
+MAX_COORDINATE = 1e4
+#: Admissible offsets L₀ of a differential drive [m].
+OFFSET_RANGE = (1e-3, 1e4)
+#: Largest actuator constant or weight [N·m, N·m·s/rad, rad/s, 1].
+MAX_CONSTANT = 1e12
 _TOP_KEYS = {
     "name",
     "description",
@@ -88,6 +96,15 @@ def bundled_tasks() -> dict[str, str]:
 
 
 # ------------------------------------------------------------ field readers
+def _short(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (huge integers, long strings)."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer with more digits than repr allows
+        return f"an integer of {value.bit_length()} bits"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class _Reader:
     """Typed access to a TOML table with errors that name the dotted field."""
 
@@ -119,27 +136,40 @@ class _Reader:
         return self.table[key]
 
     def number(
-        self, key: str, default: Any = ..., minimum: float | None = None, strict: bool = False
+        self,
+        key: str,
+        default: Any = ...,
+        minimum: float | None = None,
+        strict: bool = False,
+        maximum: float | None = None,
+        max_abs: float | None = None,
     ) -> float:
         val = self.get(key, default)
         if val is None:
             return val
         if isinstance(val, bool) or not isinstance(val, int | float):
-            raise self.err(key, f"expected a number, got {type(val).__name__} {val!r}")
-        val = float(val)
+            raise self.err(key, f"expected a number, got {type(val).__name__} {_short(val)}")
+        try:
+            val = float(val)
+        except OverflowError:
+            raise self.err(key, f"expected a finite number, got {_short(val)}") from None
         if not math.isfinite(val):
             raise self.err(key, f"expected a finite number, got {val}")
         if minimum is not None and (val < minimum or (strict and val == minimum)):
             op = ">" if strict else "≥"
             raise self.err(key, f"expected a number {op} {minimum:g}, got {val:g}")
+        if maximum is not None and val > maximum:
+            raise self.err(key, f"expected a number ≤ {maximum:g}, got {val:g}")
+        if max_abs is not None and abs(val) > max_abs:
+            raise self.err(key, f"expected a number of magnitude ≤ {max_abs:g}, got {val:g}")
         return val
 
     def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
         val = self.get(key, default)
         if isinstance(val, bool) or not isinstance(val, int):
-            raise self.err(key, f"expected an integer, got {type(val).__name__} {val!r}")
+            raise self.err(key, f"expected an integer, got {type(val).__name__} {_short(val)}")
         if val < minimum:
-            raise self.err(key, f"expected an integer ≥ {minimum}, got {val}")
+            raise self.err(key, f"expected an integer ≥ {minimum}, got {_short(val)}")
         return int(val)
 
     def string(self, key: str, default: Any = ...) -> str:
@@ -163,6 +193,7 @@ class _Reader:
         default: Any = ...,
         minimum: float | None = None,
         strict: bool = False,
+        max_abs: float | None = None,
     ) -> np.ndarray | None:
         val = self.get(key, default)
         if val is None:
@@ -172,33 +203,49 @@ class _Reader:
         if not isinstance(val, list) or not all(
             isinstance(x, int | float) and not isinstance(x, bool) for x in val
         ):
-            raise self.err(key, f"expected a list of numbers, got {val!r}")
-        arr = np.asarray(val, dtype=float)
+            raise self.err(key, f"expected a list of numbers, got {_short(val)}")
+        try:
+            arr = np.asarray(val, dtype=float)
+        except OverflowError:
+            raise self.err(key, f"expected finite numbers, got {_short(val)}") from None
         if n is not None and arr.size != n:
             raise self.err(key, f"expected {n} numbers, got {arr.size}")
         if not np.all(np.isfinite(arr)):
             raise self.err(key, "expected finite numbers")
         if minimum is not None and (np.any(arr < minimum) or (strict and np.any(arr == minimum))):
             op = ">" if strict else "≥"
-            raise self.err(key, f"expected numbers {op} {minimum:g}, got {val!r}")
+            raise self.err(key, f"expected numbers {op} {minimum:g}, got {_short(val)}")
+        if max_abs is not None and np.any(np.abs(arr) > max_abs):
+            raise self.err(
+                key, f"expected numbers of magnitude ≤ {max_abs:g}, got {_short(arr.tolist())}"
+            )
         return arr
 
-    def matrix(self, key: str, n: int, default: Any = ...) -> np.ndarray:
+    def matrix(
+        self, key: str, n: int, default: Any = ..., max_abs: float | None = None
+    ) -> np.ndarray:
         """A weight: a number (times identity), n diagonal entries or an n×n matrix."""
         val = self.get(key, default)
         if isinstance(val, int | float) and not isinstance(val, bool):
-            arr = np.eye(n) * float(val)
+            try:
+                arr = np.eye(n) * float(val)
+            except OverflowError:
+                raise self.err(key, f"expected a finite number, got {_short(val)}") from None
         elif isinstance(val, list) and val and all(isinstance(r, list) for r in val):
+            if any(isinstance(x, bool) for r in val for x in r):
+                raise self.err(key, "expected a matrix of numbers")
             try:
                 arr = np.asarray(val, dtype=float)
-            except (TypeError, ValueError):
-                raise self.err(key, "expected a matrix of numbers") from None
+            except (TypeError, ValueError, OverflowError):
+                raise self.err(key, "expected a matrix of (finite) numbers") from None
             if arr.shape != (n, n):
                 raise self.err(key, f"expected an {n}×{n} matrix, got shape {arr.shape}")
         else:
             arr = np.diag(self.vector(key, n, default))
         if not np.all(np.isfinite(arr)):
             raise self.err(key, "expected finite numbers")
+        if max_abs is not None and np.any(np.abs(arr) > max_abs):
+            raise self.err(key, f"expected entries of magnitude ≤ {max_abs:g}")
         if not np.allclose(arr, arr.T):
             raise self.err(key, "expected a symmetric matrix")
         return arr
@@ -271,7 +318,7 @@ class SolverSettings:
     """
 
     tol: float = 1e-3
-    max_nodes: int = 2_500
+    max_nodes: int = 1_000
     bound_sensitivity: bool = True
     warm_nodes: int = 300
 
@@ -403,7 +450,13 @@ def load_task(name_or_path: str | Path) -> Task:
         source = s
     else:
         p = Path(s)
-        if not p.is_file():
+        try:
+            is_file = p.is_file()
+        except (OSError, ValueError) as exc:  # a name too long for the OS, a NUL byte
+            if p.suffix == ".toml" or "/" in s:
+                raise TaskError("task", f"cannot access {_short(s)}: {exc}") from None
+            raise UnknownNameError("task", _short(s), bundled) from None
+        if not is_file:
             if p.suffix == ".toml" or "/" in s:
                 raise TaskError("task", f"file not found: {s}")
             raise UnknownNameError("task", s, bundled)
@@ -422,6 +475,8 @@ def task_from_toml(text: str, source: str = "<string>", base_dir: Path | None = 
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise TaskError("toml", f"not valid TOML ({exc})", source) from None
+    except RecursionError:
+        raise TaskError("toml", "not valid TOML (nested too deeply)", source) from None
     return task_from_dict(doc, source=source, base_dir=base_dir)
 
 
@@ -431,12 +486,14 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     top.check_unknown(_TOP_KEYS)
     name = top.string("name", "task")
     description = top.string("description", "")
-    final_time = top.number("final_time", minimum=0.0, strict=True)
+    final_time = top.number(
+        "final_time", minimum=FINAL_TIME_RANGE[0], maximum=FINAL_TIME_RANGE[1]
+    )
 
     # robot
     rt = top.table_of("robot", required=True)
     rt.check_unknown({"name", "urdf", "payload_frame", "base_joints", "gravity"})
-    gravity = rt.vector("gravity", 3, default=[0.0, 0.0, -9.81])
+    gravity = rt.vector("gravity", 3, default=[0.0, 0.0, -9.81], max_abs=MAX_COORDINATE)
     rname = rt.string("name", None)
     urdf = rt.string("urdf", None)
     if (rname is None) == (urdf is None):
@@ -479,34 +536,39 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     # boundary conditions
     bt = top.table_of("boundary", required=True)
     bt.check_unknown({"q0", "qf", "v0", "vf", "tool0", "toolf", "axes", "branch", "seed"})
-    v0 = bt.vector("v0", m, default=[0.0] * m)
-    vf = bt.vector("vf", m, default=[0.0] * m)
+    v0 = bt.vector("v0", m, default=[0.0] * m, max_abs=MAX_COORDINATE)
+    vf = bt.vector("vf", m, default=[0.0] * m, max_abs=MAX_COORDINATE)
     tool_points = None
     if bt.has("q0") or bt.has("qf"):
         if bt.has("tool0") or bt.has("toolf"):
             raise bt.err("q0", "give joint values (q0, qf) or tool points (tool0, toolf), not both")
-        q0 = bt.vector("q0", m)
-        qf = bt.vector("qf", m)
+        q0 = bt.vector("q0", m, max_abs=MAX_COORDINATE)
+        qf = bt.vector("qf", m, max_abs=MAX_COORDINATE)
     else:
         axes_names = bt.get("axes", ["x", "y", "z"][:m])
-        if not isinstance(axes_names, list) or not all(a in _AXES for a in axes_names):
-            raise bt.err("axes", f"expected a list drawn from 'x', 'y', 'z', got {axes_names!r}")
+        if not isinstance(axes_names, list) or not all(
+            isinstance(a, str) and a in _AXES for a in axes_names
+        ):
+            raise bt.err(
+                "axes", f"expected a list drawn from 'x', 'y', 'z', got {_short(axes_names)}"
+            )
         if len(axes_names) != m:
             raise bt.err("axes", f"expected {m} axes (one per arm joint), got {len(axes_names)}")
         axes = [_AXES[a] for a in axes_names]
-        p0 = bt.vector("tool0", m)
-        pf = bt.vector("toolf", m)
+        p0 = bt.vector("tool0", m, max_abs=MAX_COORDINATE)
+        pf = bt.vector("toolf", m, max_abs=MAX_COORDINATE)
         branch_tab = bt.get("branch", {})
         if not isinstance(branch_tab, dict) or not all(
-            k in robot.arm_joints and v in (1, -1) for k, v in branch_tab.items()
+            k in robot.arm_joints and not isinstance(v, bool) and v in (1, -1)
+            for k, v in branch_tab.items()
         ):
             raise bt.err(
                 "branch",
                 f"expected a table arm-joint = 1 or -1 (joints: "
-                f"{list(robot.arm_joints)}), got {branch_tab!r}",
+                f"{list(robot.arm_joints)}), got {_short(branch_tab)}",
             )
         branch = IKBranch(dict(branch_tab))
-        seed = bt.vector("seed", m, default=None)
+        seed = bt.vector("seed", m, default=None, max_abs=MAX_COORDINATE)
         qr0 = motion(0.0)[0]
         qrf = motion(motion.duration)[0]
         try:
@@ -526,9 +588,9 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     # cost
     ct = top.table_of("cost", required=True)
     ct.check_unknown({"W1", "W2", "R"})
-    W1 = ct.matrix("W1", m, default=0.0)
-    W2 = ct.matrix("W2", m, default=0.0)
-    R = ct.matrix("R", m)
+    W1 = ct.matrix("W1", m, default=0.0, max_abs=MAX_CONSTANT)
+    W2 = ct.matrix("W2", m, default=0.0, max_abs=MAX_CONSTANT)
+    R = ct.matrix("R", m, max_abs=MAX_CONSTANT)
     for key, W, pd in (("W1", W1, False), ("W2", W2, False), ("R", R, True)):
         eig = np.linalg.eigvalsh(W)
         if (pd and eig.min() <= 0) or eig.min() < -1e-12:
@@ -538,13 +600,21 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
                 + ("definite" if pd else "semidefinite")
                 + f" weight, eigenvalues {eig.tolist()}",
             )
+    # Eq. 32 clips each joint's unconstrained torque to its own bounds; that is the
+    # minimiser of H over the torque box only when R is diagonal.
+    if np.any(R != np.diag(np.diag(R))):
+        raise ct.err(
+            "R",
+            "expected a diagonal weight: with actuator bounds the per-joint clip of Eq. 32 "
+            "minimises the Hamiltonian only for diagonal R (give n numbers)",
+        )
 
     # accuracy
     at = top.table_of("accuracy") or _Reader({}, "accuracy", source)
     at.check_unknown({"Wp", "Wv", "epsilon"})
     accuracy = Accuracy(
-        Wp=at.vector("Wp", m, default=[1.0] * m, minimum=0.0),
-        Wv=at.vector("Wv", m, default=[1.0] * m, minimum=0.0),
+        Wp=at.vector("Wp", m, default=[1.0] * m, minimum=0.0, max_abs=MAX_CONSTANT),
+        Wv=at.vector("Wv", m, default=[1.0] * m, minimum=0.0, max_abs=MAX_CONSTANT),
         epsilon=at.number("epsilon", 1e-4, minimum=0.0, strict=True),
     )
 
@@ -557,7 +627,9 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         accuracy=st.number("accuracy", d.accuracy, minimum=0.0, strict=True),
         step=st.number("step", d.step, minimum=0.0, strict=True),
         payload_max=st.number("payload_max", d.payload_max, minimum=0.0, strict=True),
-        final_time_max=st.number("final_time_max", None, minimum=0.0, strict=True),
+        final_time_max=st.number(
+            "final_time_max", None, minimum=0.0, strict=True, maximum=FINAL_TIME_RANGE[1]
+        ),
         time_accuracy=st.number("time_accuracy", d.time_accuracy, minimum=0.0, strict=True),
         time_step=st.number("time_step", d.time_step, minimum=0.0, strict=True),
     )
@@ -622,7 +694,11 @@ def _base_motion(bt: _Reader | None, robot: Robot, final_time: float) -> BaseMot
         n = robot.n_base
         if n == 0:
             raise bt.err("type", "'track' needs base joints on the robot")
-        return QuinticTrack(bt.vector("start", n), bt.vector("end", n), final_time)
+        return QuinticTrack(
+            bt.vector("start", n, max_abs=MAX_COORDINATE),
+            bt.vector("end", n, max_abs=MAX_COORDINATE),
+            final_time,
+        )
     bt.check_unknown({"type", "start", "end", "offset", "heading"})
     if robot.n_base != 3:
         raise bt.err(
@@ -630,28 +706,31 @@ def _base_motion(bt: _Reader | None, robot: Robot, final_time: float) -> BaseMot
             "'differential-drive' needs three base joints [x_f, y_f, theta_0], "
             f"the robot has {list(robot.base_joints)}",
         )
-    return DifferentialDrive(
-        bt.vector("start", 2),
-        bt.vector("end", 2),
-        final_time,
-        offset=bt.number("offset", minimum=0.0, strict=True),
-        heading=bt.number("heading", 0.0),
-    )
+    start = bt.vector("start", 2, max_abs=MAX_COORDINATE)
+    end = bt.vector("end", 2, max_abs=MAX_COORDINATE)
+    offset = bt.number("offset", minimum=OFFSET_RANGE[0], maximum=OFFSET_RANGE[1])
+    heading = bt.number("heading", 0.0, max_abs=MAX_COORDINATE)
+    try:
+        return DifferentialDrive(start, end, final_time, offset=offset, heading=heading)
+    except InvalidValueError as exc:  # pragma: no cover - the ranges above exclude it
+        raise TaskError("base_motion", str(exc), bt.source) from None
 
 
 def _actuators(at: _Reader, n: int) -> DCMotorBounds:
     at.check_unknown({"k1", "k2", "stall_torque", "no_load_speed", "bound"})
+    big = MAX_CONSTANT
     if at.has("k1"):
         return DCMotorBounds(
-            at.vector("k1", n, minimum=0.0, strict=True), at.vector("k2", n, minimum=0.0)
+            at.vector("k1", n, minimum=0.0, strict=True, max_abs=big),
+            at.vector("k2", n, minimum=0.0, max_abs=big),
         )
     if at.has("stall_torque"):
         return DCMotorBounds.from_stall(
-            at.vector("stall_torque", n, minimum=0.0, strict=True),
-            at.vector("no_load_speed", n, minimum=0.0, strict=True),
+            at.vector("stall_torque", n, minimum=0.0, strict=True, max_abs=big),
+            at.vector("no_load_speed", n, minimum=0.0, strict=True, max_abs=big),
         )
     if at.has("bound"):
-        return DCMotorBounds.constant(at.vector("bound", n, minimum=0.0, strict=True))
+        return DCMotorBounds.constant(at.vector("bound", n, minimum=0.0, strict=True, max_abs=big))
     raise at.err("k1", "missing: give k1 and k2, stall_torque and no_load_speed, or bound")
 
 
