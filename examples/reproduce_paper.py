@@ -151,7 +151,8 @@ def direct_section(runs: dict) -> list[str]:
         "",
         "On Case 1 the two methods agree to within the search accuracy e = 0.1 kg: the "
         "indirect figure is the true limit of the robot for this task, not a solver artefact. "
-        "On Case 2 the direct limit is 26 % above the indirect figure (the gap is 21 % of the direct limit). The gap is structural, not numerical: "
+        "On Case 2 the direct limit is 26 % above the indirect figure (the gap is 21 % of "
+        "the direct limit). The gap is structural, not numerical: "
         "the base drive is not a control of the TPBVP, so the indirect method computes the "
         "trajectory that is optimal for its weights and only *checks* the track force "
         "afterwards; every probe above the indirect bracket converged and was rejected because "
