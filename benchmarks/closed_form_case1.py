@@ -77,19 +77,13 @@ def _functions():
     acc = Ainv * rhs_u
     x = [th1, th2, dth1, dth2]
     dacc = acc.jacobian(sp.Matrix(x))
-    base_rows = [
-        sum(
-            M[i, j] * (base_acc + list(acc))[j] if j < 3 else M[i, j] * acc[j - 3] for j in range(5)
-        )
-        for i in range(3)
-    ]
     args = [xf, yf, th0, dxf, dyf, dth0, ddxf, ddyf, ddth0, th1, th2, dth1, dth2, u1, u2, mp]
     f_acc = sp.lambdify(args, list(acc), "numpy", cse=True)
     f_dacc = sp.lambdify(args, list(dacc), "numpy", cse=True)
     f_Ainv = sp.lambdify(args, list(Ainv), "numpy", cse=True)
     f_tau0 = sp.lambdify(args, list(Rbar), "numpy", cse=True)
-    f_base = sp.lambdify(args, base_rows, "numpy", cse=True)
-    return f_acc, f_dacc, f_Ainv, f_tau0, f_base
+    f_acc_scalar = sp.lambdify(args, list(acc), "math", cse=True)
+    return f_acc, f_dacc, f_Ainv, f_tau0, None, f_acc_scalar
 
 
 class ClosedFormCase1:
@@ -142,7 +136,7 @@ class ClosedFormCase1:
         n = t.size
         zeros = np.zeros((2, n))
         args = self._args(t, q_nr, v_nr, zeros)
-        _f_acc, f_dacc, f_Ainv, f_tau0, f_base = self.fns
+        _f_acc, f_dacc, f_Ainv, f_tau0, _f_base, _ = self.fns
         Z = np.moveaxis(
             np.broadcast_to(np.array(f_Ainv(*args), dtype=float).reshape(2, 2, -1), (2, 2, n)),
             -1,
@@ -159,16 +153,15 @@ class ClosedFormCase1:
             out.da_dq = np.moveaxis(d[:, :2], -1, 0).copy()
             out.da_dv = np.moveaxis(d[:, 2:], -1, 0).copy()
         if base_force:
-            out.base_force = np.broadcast_to(
-                np.array(f_base(*args), dtype=float).reshape(3, -1), (3, n)
-            ).copy()
+            # the baseline models the arm rows only; Case 1 checks no base bound
+            out.base_force = np.full((3, n), np.nan)
         return out
 
     def f(self, t, x, u):
-        ev = self.evaluate(
-            np.array([t]), x[:2, None], x[2:, None], np.asarray(u)[:, None], derivatives=False
-        )
-        return np.concatenate([x[2:], ev.a[:, 0]])
+        """Single-point dynamics with scalar (math-module) code, as fast as it gets in Python."""
+        qr, vr, ar = self.base_motion(float(t))
+        a1, a2 = self.fns[5](*qr, *vr, *ar, x[0], x[1], x[2], x[3], u[0], u[1], self.payload)
+        return np.array([x[2], x[3], a1, a2])
 
     def base_force(self, t, q_nr, v_nr, u):
         return self.evaluate(t, q_nr, v_nr, u, derivatives=False, base_force=True).base_force

@@ -244,6 +244,20 @@ def main(argv: list[str] | None = None) -> int:
             searches["wheeled-2link"]["time"] / searches["wheeled-2link, closed-form model"]["time"]
         )
         lines += ["", f"Pinocchio-backed Case 1 search / closed-form search: **{ratio:.2f}**."]
+    if direct:
+        lines += [
+            "",
+            "## Direct (collocation, N = 100, IPOPT) against indirect search",
+            "",
+            "| task | indirect search | payload | direct | payload | IPOPT iterations "
+            "| direct / indirect time |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for k, (ti, pi, td, pd, it) in direct.items():
+            lines.append(
+                f"| {k} | {ti:.2f} s | {pi:.4g} kg | {td:.2f} s | {pd:.4g} kg | {it} | "
+                f"{td / ti:.2f} |"
+            )
     lines += [
         "",
         "## Scaling with arm DoF (one cold solve at 2 kg)",
