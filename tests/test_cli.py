@@ -1,7 +1,10 @@
 """Tests of the ``maxload`` command line, each verb run as a subprocess on cheap inputs.
 
 Every verb runs once on the ``single-link`` task; the bad-input paths check
-exit code 2, exactly one line on stderr and no traceback.  Resume uses the
+exit code 2, exactly one line on stderr and no traceback.  ``solve --method
+direct|both`` compares with the single link's closed form
+(u_max t_f² / (4 Δθ) − I) / L² = 1.2582 kg within 0.5 % (test_direct.py's
+tolerance: the discrete bang-bang switch costs O(h²)).  Resume uses the
 test hook ``MAXLOAD_STOP_AFTER_PROBES`` (the CLI then behaves as after Ctrl-C).
 """
 
@@ -9,6 +12,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import os
 import re
 import signal
@@ -18,6 +22,7 @@ import time
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from maxload.cli import STOP_ENV
@@ -26,6 +31,10 @@ TASK = "single-link"
 TIMEOUT = 120  # [s] per command
 SERVER_TIMEOUT = 60  # [s] for `maxload play` to print its URL
 HAVE_VIZ = importlib.util.find_spec("maxload.viz") is not None
+#: Maximum payload of the single link, closed form (1/3 kg m² rod, 10 N m, quarter turn in 1 s).
+SINGLE_LINK_PAYLOAD = 10.0 / (4 * math.pi / 2) - 1.0 / 3.0
+#: Direct payload vs the closed form [1].
+DIRECT_RTOL = 5e-3
 
 
 def run(
@@ -188,6 +197,84 @@ def test_sweep_two_final_times_two_workers(tmp_path):
     bad_input(run("verify", str(out)), "sweep")
 
 
+def test_solve_direct_writes_result(tmp_path):
+    out = tmp_path / "d"
+    proc = ok(
+        run("solve", TASK, "--method", "direct", "--nodes", "60", "--out", str(out), "--plot")
+    )
+    assert "direct method on single-link: trapezoidal collocation, 60 nodes" in proc.stderr
+    text = proc.stdout
+    assert re.search(r"^run\s+direct: complete$", text, re.M)
+    assert re.search(r"^payload\s+[\d.]+ kg$", text, re.M)
+    assert re.search(r"^solver\s+IPOPT Solve_Succeeded \(status 0\), \d+ iterations, ", text, re.M)
+    assert re.search(r"^replay error\s+\S+ \(final state, open loop\)$", text, re.M)
+    assert re.search(r"^verification\s+passed", text, re.M)
+    s = summary(out)
+    assert s["kind"] == "direct" and s["status"] == "complete" and s["success"]
+    assert s["payload"] == pytest.approx(SINGLE_LINK_PAYLOAD, rel=DIRECT_RTOL)
+    assert s["solution"]["method"] == "trapezoidal" and s["solution"]["nodes"] == 60
+    assert s["solution"]["iterations"] > 0 and s["verification"]["passed"]
+    assert s["versions"]["maxload"] and s["trajectory"] == "trajectory.npz"
+    with np.load(out / "trajectory.npz") as npz:
+        assert {"t", "q", "v", "u", "a", "base_force"} <= set(npz.files)
+        assert npz["q"].shape == (1, 60) and float(npz["payload"]) == s["payload"]
+    names = {p.name for p in out.iterdir()}
+    assert {"angles.png", "velocities.svg", "torques.png", "path.svg"} <= names
+    assert "probes.json" not in names
+    no_temp_files(out)
+    # the saved direct result draws, but has no TPBVP to re-solve
+    ok(run("plot", str(out)))
+    bad_input(run("verify", str(out)), "direct-method result")
+
+
+def test_solve_direct_json_hermite_simpson():
+    proc = ok(run("solve", TASK, "--method", "direct", "--scheme", "hermite-simpson", "--json"))
+    s = json.loads(proc.stdout)
+    assert s["kind"] == "direct" and s["success"] and s["probes"] == []
+    assert s["solution"]["method"] == "hermite-simpson" and s["solution"]["nodes"] == 100
+    assert s["solution"]["points"] == 199
+    assert s["payload"] == pytest.approx(SINGLE_LINK_PAYLOAD, rel=DIRECT_RTOL)
+    assert s["verification"]["final_error"] < 1e-3
+
+
+def test_solve_both_compares_the_methods(tmp_path):
+    out = tmp_path / "b"
+    proc = ok(run("solve", TASK, "--method", "both", "--nodes", "60", "--out", str(out)))
+    assert any(line.lstrip().startswith("probe") for line in proc.stderr.splitlines())
+    assert "direct method on single-link" in proc.stderr
+    rows = {
+        line.split()[0]: line
+        for line in proc.stdout.splitlines()
+        if line[:6] in ("indire", "direct")
+    }
+    assert re.search(r"^indirect \(PMP search\)\s+[\d.]+\s+complete\s+\d+ probes", rows["indirect"])
+    assert re.search(r"^direct \(trapezoidal, 60 nodes\)\s+[\d.]+\s+complete", rows["direct"])
+    gap = re.search(r"^gap \(direct - indirect\) / direct: ([-+][\d.]+) %$", proc.stdout, re.M)
+    s = summary(out)
+    assert s["kind"] == "max-payload" and s["status"] == "complete"
+    assert s["verification"]["passed"] and len(s["probes"]) >= 3  # the indirect part as today
+    d = s["direct"]
+    assert d["success"] and d["nodes"] == 60 and d["verification"]["passed"]
+    assert d["trajectory"] == "direct_trajectory.npz"
+    assert float(gap.group(1)) == pytest.approx(s["comparison"]["gap_percent"], abs=1e-3)
+    assert {"trajectory.npz", "direct_trajectory.npz", "probes.json"} <= {
+        p.name for p in out.iterdir()
+    }
+    no_temp_files(out)
+
+
+def test_solve_both_json():
+    s = json.loads(ok(run("solve", TASK, "--method", "both", "--json")).stdout)
+    indirect, direct = s["payload"], s["direct"]["payload"]
+    assert indirect > 0 and s["success"] and s["direct"]["success"]
+    assert direct == pytest.approx(SINGLE_LINK_PAYLOAD, rel=DIRECT_RTOL)
+    # the search reports the feasible end of a bracket narrower than its accuracy
+    assert 0 <= direct - indirect < 2 * s["task"]["search"]["accuracy"]
+    c = s["comparison"]
+    assert c["indirect_payload"] == indirect and c["direct_payload"] == direct
+    assert c["gap_percent"] == pytest.approx(100 * (direct - indirect) / direct)
+
+
 def test_demo_writes_everything(tmp_path):
     out = tmp_path / "demo"
     proc = ok(run("demo", TASK, "--out", str(out)))
@@ -283,6 +370,10 @@ def test_other_verbs_refuse_a_non_result(tmp_path, verb):
         (("sweep", TASK, "--final-times", "1:2:3", "--workers", "0"), "--workers"),
         (("solve", TASK, "--resume"), "--resume needs --out"),
         (("solve", TASK, "--plot"), "--plot needs --out"),
+        (("solve", TASK, "--method", "direct", "--nodes", "1"), "--nodes"),
+        (("solve", TASK, "--method", "both", "--scheme", "euler"), "--scheme"),
+        (("solve", TASK, "--method", "fast"), "--method"),
+        (("solve", TASK, "--nodes", "50"), "--method direct"),
     ],
 )
 def test_bad_arguments(args, needle):
@@ -310,3 +401,16 @@ def test_no_feasible_payload_exits_1(tmp_path):
     assert proc.stderr.splitlines()[-1].startswith("maxload: no feasible payload")
     s = summary(tmp_path / "out")
     assert s["status"] == "infeasible" and s["payload"] is None and s["diagnosis"]
+
+
+def test_infeasible_nlp_exits_1(tmp_path):
+    path = tmp_path / "too-fast.toml"
+    path.write_text(single_link_toml().replace("final_time = 1.0", "final_time = 0.1"))
+    out = tmp_path / "out"
+    proc = run("solve", str(path), "--method", "direct", "--nodes", "30", "--out", str(out))
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.splitlines()[-1].startswith("maxload: no feasible payload: NLP not solved")
+    s = summary(out)
+    assert s["kind"] == "direct" and s["status"] == "infeasible" and s["payload"] is None
+    assert not (out / "trajectory.npz").exists()

@@ -4,6 +4,8 @@ Verbs::
 
     maxload cases                                  bundled tasks, one line each
     maxload solve TASK [--out DIR] [--resume]      maximum-payload search (Fig. 1)
+        [--method indirect|direct|both]            ... or direct transcription (IPOPT), or both
+        [--nodes N] [--scheme trapezoidal|hermite-simpson]
     maxload tpbvp TASK --payload KG [--out DIR]    one TPBVP solve and its verification
     maxload min-time TASK --payload KG [--out DIR] minimum final time at a payload (§5.3)
     maxload sweep TASK --final-times A:B:N         maximum payload for each final time (Table V)
@@ -20,8 +22,18 @@ Every verb takes ``--json`` (print the summary as JSON on stdout),
 Searches show their progress on stderr — each probe, its outcome and the
 current bracket — and print their result table on stdout.
 
+``solve --method direct`` solves the maximum-payload NLP by collocation
+(:func:`maxload.direct.max_payload_direct`, ``--nodes`` mesh nodes, ``--scheme``)
+and replays it open loop (:func:`maxload.direct.verify_direct`); its result
+directory has kind ``"direct"``.  ``--method both`` runs the indirect search,
+then the direct method, and compares the payloads: the gap
+(direct − indirect) / direct; its summary is the search's plus a ``"direct"``
+section and a ``"comparison"``, and the direct solution goes to
+``direct_trajectory.npz``.
+
 Exit codes: 0 success; 1 nothing feasible (no payload, TPBVP not converged,
-verification failed) or an internal error; 2 bad input (an unknown task, a bad
+NLP not solved, verification failed; with ``--method both``: either method) or
+an internal error; 2 bad input (an unknown task, a bad
 task file, a bad argument, a directory that is not a result: one line on
 stderr, ``maxload: error: ...``); 130 interrupted (Ctrl-C; a search leaves a
 partial result that ``--resume`` continues).
@@ -50,6 +62,7 @@ from maxload import report
 from maxload.errors import MaxloadError
 
 if TYPE_CHECKING:
+    from maxload.direct import DirectResult, DirectVerification
     from maxload.search import PayloadResult, Probe
     from maxload.task import Task
 
@@ -63,6 +76,14 @@ STOP_ENV = "MAXLOAD_STOP_AFTER_PROBES"
 #: Refresh period of the live progress line on a terminal [s].
 TICK = 0.25
 DEMO_TASK = "wheeled-2link"
+#: Methods of ``maxload solve``.
+SOLVE_METHODS = ("indirect", "direct", "both")
+#: Mesh nodes of the direct method by default (maxload.direct.DEFAULT_NODES).
+DIRECT_NODES = 100
+#: Fewest mesh nodes of the direct method (maxload.direct.DirectTranscription).
+DIRECT_NODES_MIN = 3
+#: Collocation schemes of the direct method (maxload.direct.METHODS).
+DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 
 log = logging.getLogger("maxload.cli")
 
@@ -214,6 +235,18 @@ def _pos_int(text: str) -> int:
     return n
 
 
+def _nodes(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < DIRECT_NODES_MIN:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number >= {DIRECT_NODES_MIN} (mesh nodes), got {text!r}"
+        )
+    return n
+
+
 def parse_final_times(text: str) -> list[float]:
     """``A:B:N`` (N final times from A to B [s]) or ``A,B,...``, sorted and distinct.
 
@@ -357,9 +390,17 @@ def cmd_cases(args: argparse.Namespace) -> int:
 
 
 def _run_search(
-    args: argparse.Namespace, task: Task, out: Path | None
+    args: argparse.Namespace,
+    task: Task,
+    out: Path | None,
+    after: Callable[[PayloadResult], dict] | None = None,
 ) -> tuple[int, PayloadResult | None, dict | None]:
-    """The maximum-payload search of ``solve`` and ``demo`` (checkpoint, progress, resume)."""
+    """The maximum-payload search of ``solve`` and ``demo`` (checkpoint, progress, resume).
+
+    ``after`` runs once the search is done, before the summary is written; it
+    returns more sections for the summary (``solve --method both``: the direct
+    method's).  Ctrl-C in it leaves the search's probes to ``--resume``.
+    """
     from maxload.search import max_payload
 
     started = time.perf_counter()
@@ -386,7 +427,7 @@ def _run_search(
     resume_hint = None
     if out is not None:
         resume_hint = shlex.join(
-            [PROG, args.verb, args.task, "--out", str(out), "--resume"]
+            [PROG, args.verb, args.task, "--out", str(out), "--resume", *_method_args(args)]
             if args.verb == "solve"
             else [PROG, "demo", args.task, "--out", str(out), "--resume"]
         )
@@ -396,22 +437,228 @@ def _run_search(
         progress.close()
         return _interrupted(args, task, out, state, "max-payload", resume_hint, started), None, None
     progress.close()
+    extra = None
+    if after is not None:
+        try:
+            extra = after(res)
+        except KeyboardInterrupt:
+            return (
+                _interrupted(args, task, out, state, "max-payload", resume_hint, started),
+                None,
+                None,
+            )
     timings = {"total": time.perf_counter() - started}
     if out is not None:
-        summary = report.write_result(out, res, task, timings=timings, command=_command(args.argv))
+        summary = report.write_result(
+            out, res, task, timings=timings, command=_command(args.argv), extra=extra
+        )
     else:
-        summary = report.summarize(res, task, timings=timings, command=_command(args.argv))
+        summary = report.summarize(
+            res, task, timings=timings, command=_command(args.argv), extra=extra
+        )
     if args.plot and out is not None and res.solution is not None:
         _write_plots(res.solution, task, out)
     code = EXIT_OK if res.success else EXIT_INFEASIBLE
     return code, res, summary
 
 
+def _method_args(args: argparse.Namespace) -> list[str]:
+    """The ``--method``, ``--nodes`` and ``--scheme`` options of a ``solve`` command line."""
+    if getattr(args, "method", "indirect") == "indirect":
+        return []
+    return ["--method", args.method, "--nodes", str(args.nodes), "--scheme", args.scheme]
+
+
+def _check_method(args: argparse.Namespace) -> None:
+    """Check the method options of ``solve``; fill in the direct method's defaults."""
+    if args.method == "indirect":
+        given = [o for o, v in (("--nodes", args.nodes), ("--scheme", args.scheme)) if v]
+        if given:
+            verb = "apply" if len(given) > 1 else "applies"
+            raise UsageError(
+                f"{' and '.join(given)} {verb} to the direct method: add --method direct or both"
+            )
+        return
+    if args.method == "direct" and args.resume:
+        raise UsageError(
+            "--resume continues an interrupted indirect search; --method direct has none"
+        )
+    args.nodes = DIRECT_NODES if args.nodes is None else args.nodes
+    args.scheme = args.scheme or DIRECT_SCHEMES[0]
+
+
+def _run_direct(
+    args: argparse.Namespace, task: Task
+) -> tuple[DirectResult, DirectVerification | None, dict]:
+    """Solve the maximum-payload NLP and replay it; progress on stderr."""
+    from maxload.direct import max_payload_direct, verify_direct
+
+    _note(f"direct method on {task.name}: {args.scheme} collocation, {args.nodes} nodes, IPOPT ...")
+    res = max_payload_direct(task, args.nodes, method=args.scheme)
+    found = f"m_p = {res.payload:.4f} kg, " if res.success else ""
+    _note(f"  {res.message}: {found}{res.iterations} iterations, {res.solve_time:.2f} s")
+    ver = None
+    timings = {"solve": float(res.solve_time)}
+    if res.success:
+        started = time.perf_counter()
+        ver = verify_direct(res, task)
+        timings["verification"] = time.perf_counter() - started
+        _note(
+            f"  open-loop replay: final error {ver.final_error:.2e}, "
+            + ("passed" if ver.passed else "FAILED")
+        )
+    return res, ver, timings
+
+
+def _direct_failure(res: DirectResult, ver: DirectVerification | None) -> str | None:
+    """Why a direct solution is no answer, for stderr (None when it is one)."""
+    if not res.success:
+        return f"no feasible payload: NLP not solved: {res.message} (IPOPT status {res.status})"
+    if ver is not None and not ver.passed:
+        return f"verification failed: {ver.message}"
+    return None
+
+
+def _figure_lines(files: Sequence[Path]) -> list[str]:
+    pngs = [Path(f).name for f in files if str(f).endswith(".png")]
+    if not pngs:
+        return []
+    d = Path(files[0]).parent
+    return [f"figures: {d}/{{{','.join(pngs)}}} (and .svg)"]
+
+
+def _solve_direct(args: argparse.Namespace, task: Task, out: Path | None) -> int:
+    """``solve --method direct``: one NLP, its replay, and its result directory."""
+    started = time.perf_counter()
+    if out is not None:
+        report.prepare_directory(out, task, "direct", command=_command(args.argv))
+    try:
+        res, ver, timings = _run_direct(args, task)
+    except KeyboardInterrupt:
+        if out is not None:
+            summary = report.running_summary(task, "direct", _command(args.argv))
+            summary.update(status="interrupted", message="interrupted; run it again to redo it")
+            report.write_json(out / report.SUMMARY_FILE, summary)
+            _note(f"interrupted; partial result in {out} (status 'interrupted')")
+        else:
+            _note("interrupted (nothing saved: no --out DIR)")
+        return EXIT_INTERRUPTED
+    timings["total"] = time.perf_counter() - started
+    kwargs = {"verification": ver, "timings": timings, "command": _command(args.argv)}
+    lines: list[str] = []
+    if out is not None:
+        summary = report.write_direct_result(out, res, task, **kwargs)
+        lines.append(f"result: {out}")
+        if args.plot and res.success:
+            lines += _figure_lines(_write_plots(res, task, out))
+    else:
+        summary = report.summarize_direct(res, task, **kwargs)
+    _print_summary(args, summary, "\n".join(lines))
+    why = _direct_failure(res, ver)
+    if why is not None:
+        _note(why)
+        return EXIT_INFEASIBLE
+    return EXIT_OK
+
+
+def _comparison(indirect: float | None, direct: float | None) -> dict:
+    """The two payloads [kg] and the relative gap (direct − indirect) / direct [%]."""
+    gap = None
+    if indirect is not None and direct is not None and direct != 0:
+        gap = 100.0 * (direct - indirect) / direct
+    return {"indirect_payload": indirect, "direct_payload": direct, "gap_percent": gap}
+
+
+def _comparison_table(summary: dict) -> str:
+    """Both methods side by side: payload, status, work, time, replay final error."""
+    d = summary["direct"]
+    ver_i = summary.get("verification") or {}
+    ver_d = d.get("verification") or {}
+    sol_d = d.get("solution") or {}
+    timings = summary.get("timings") or {}
+    search_time = timings.get("search")
+    rows = [
+        [
+            "indirect (PMP search)",
+            summary.get("payload"),
+            summary.get("status"),
+            f"{len(summary.get('probes') or [])} probes",
+            search_time,
+            ver_i.get("final_error"),
+        ],
+        [
+            f"direct ({d.get('method')}, {d.get('nodes')} nodes)",
+            d.get("payload"),
+            f"{d.get('status')} ({sol_d.get('message')})",
+            f"{sol_d.get('iterations')} iterations",
+            sol_d.get("solve_time"),
+            ver_d.get("final_error"),
+        ],
+    ]
+    table = report.format_table(
+        ["method", "m_p [kg]", "result", "work", "time [s]", "replay error"], rows
+    )
+    gap = summary["comparison"]["gap_percent"]
+    text = "-" if gap is None else f"{gap:+.3f} %"
+    return f"{table}\ngap (direct - indirect) / direct: {text}"
+
+
+def _solve_both(args: argparse.Namespace, task: Task, out: Path | None) -> int:
+    """``solve --method both``: the indirect search, then the direct method, compared."""
+    found: dict[str, Any] = {}
+
+    def after(res: PayloadResult) -> dict:
+        dres, ver, timings = _run_direct(args, task)
+        found.update(res=dres, ver=ver)
+        traj = None
+        if out is not None and dres.success:
+            report.write_npz(out / report.DIRECT_TRAJECTORY_FILE, report.direct_arrays(dres, task))
+            traj = report.DIRECT_TRAJECTORY_FILE
+        sec = report.direct_section(dres, ver, timings=timings, trajectory=traj)
+        indirect = float(res.payload) if res.success else None
+        return {"direct": sec, "comparison": _comparison(indirect, sec["payload"])}
+
+    code, res, summary = _run_search(args, task, out, after=after)
+    if res is None:
+        return code
+    if args.json:
+        _say(report.dumps(summary).rstrip())
+    else:
+        _say(report.summary_table(summary))
+        if summary.get("probes"):
+            _say()
+            _say(report.probe_table(summary["probes"], "kg"))
+        _say()
+        _say(report.direct_table(summary["direct"]))
+        _say()
+        _say(_comparison_table(summary))
+        if out is not None:
+            _say()
+            _say(f"result: {out} (direct solution: {report.DIRECT_TRAJECTORY_FILE})")
+            if args.plot and res.solution is not None:
+                _say(
+                    f"figures: {out}/ of the indirect solution only (the direct one: "
+                    f"'{PROG} solve {args.task} --method direct --plot --out DIR')"
+                )
+    if not res.success:
+        _note(f"indirect: no feasible payload: {' '.join(res.message.split())}")
+    why = _direct_failure(found["res"], found["ver"])
+    if why is not None:
+        _note(f"direct: {' '.join(why.split())}")
+        code = EXIT_INFEASIBLE
+    return code
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
-    """Maximum-payload search."""
+    """Maximum-payload search (indirect), direct transcription, or both."""
     _check_plot(args)
+    _check_method(args)
     task = _load_task(args.task)
     out = Path(args.out) if args.out else None
+    if args.method == "direct":
+        return _solve_direct(args, task, out)
+    if args.method == "both":
+        return _solve_both(args, task, out)
     code, res, summary = _run_search(args, task, out)
     if res is None:
         return code
@@ -605,6 +852,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
             saved.path,
             saved.task_name,
         )
+    elif saved.kind == "direct":
+        files = plots.write_figures(saved.direct_trajectory(), saved.task(), saved.path)
     else:
         saved.require_trajectory()
         files = plots.write_figures(saved.trajectory(), saved.task(), saved.path)
@@ -915,6 +1164,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="write the result directory (and checkpoints)")
     p.add_argument("--resume", action="store_true", help="continue the search saved in --out DIR")
     p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
+    p.add_argument(
+        "--method",
+        choices=SOLVE_METHODS,
+        default="indirect",
+        help="indirect: the PMP payload search (default); direct: one NLP by collocation "
+        "and IPOPT; both: the two, compared",
+    )
+    p.add_argument(
+        "--nodes",
+        type=_nodes,
+        metavar="N",
+        help=f"mesh nodes of the direct method (default {DIRECT_NODES})",
+    )
+    p.add_argument(
+        "--scheme",
+        choices=DIRECT_SCHEMES,
+        help=f"collocation of the direct method (default {DIRECT_SCHEMES[0]})",
+    )
 
     p = verb("tpbvp", cmd_tpbvp, "solve the TPBVP at one payload and verify it")
     p.add_argument("task", metavar="TASK")

@@ -4,7 +4,7 @@ A *result directory* holds one run of maxload:
 
 ``summary.json``
     What was asked and what came out: the kind of run (``"max-payload"``,
-    ``"tpbvp"``, ``"min-time"``, ``"sweep"``), its status (``"complete"``,
+    ``"tpbvp"``, ``"min-time"``, ``"sweep"``, ``"direct"``), its status (``"complete"``,
     ``"infeasible"``, ``"running"``, ``"interrupted"``), the task
     (:meth:`~maxload.task.Task.describe` and the task document itself, so the
     directory is self-contained), payload, bracket, every probe, the
@@ -17,7 +17,15 @@ A *result directory* holds one run of maxload:
     bounds the base drive), the base coordinates ``q_base``, and solve_bvp's raw
     mesh ``mesh_t``, ``mesh_y`` (solver scaling) from which
     ``solve_tpbvp(task, payload, guess=(mesh_t, mesh_y))`` reconstructs the
-    solution.
+    solution.  A ``"direct"`` result (:func:`maxload.direct.max_payload_direct`)
+    holds the collocation solution instead: ``t``, ``q``, ``v``, ``u``, ``a``,
+    ``base_force``, ``upper``/``lower`` and the rest of :func:`direct_arrays`
+    (no costate, no solve_bvp mesh).
+``direct_trajectory.npz``
+    The direct method's solution beside the indirect one, when a
+    ``"max-payload"`` run also ran the direct method (``maxload solve --method
+    both``); its summary then has a ``"direct"`` section (:func:`direct_section`)
+    and a ``"comparison"``.
 ``probes.json``
     The search checkpoint: rewritten after every probe, read back by
     ``maxload solve --resume``.
@@ -52,6 +60,7 @@ from maxload.errors import ResultFileError
 
 if TYPE_CHECKING:
     from maxload.bvp import TPBVPResult
+    from maxload.direct import DirectResult
     from maxload.search import MinTimeResult, PayloadResult, Probe
     from maxload.task import Task
 
@@ -63,6 +72,7 @@ SCHEMA = "maxload-result/1"
 PROBES_SCHEMA = "maxload-probes/1"
 SUMMARY_FILE = "summary.json"
 TRAJECTORY_FILE = "trajectory.npz"
+DIRECT_TRAJECTORY_FILE = "direct_trajectory.npz"
 PROBES_FILE = "probes.json"
 PLAYBACK_FILE = "playback.html"
 #: Two final times closer than this are the same [s].
@@ -83,7 +93,20 @@ TRAJECTORY_KEYS = (
     "final_time",
 )
 #: The kinds of run a result directory can hold.
-KINDS = ("max-payload", "tpbvp", "min-time", "sweep")
+KINDS = ("max-payload", "tpbvp", "min-time", "sweep", "direct")
+#: Arrays every direct ``trajectory.npz`` holds.
+DIRECT_TRAJECTORY_KEYS = (
+    "t",
+    "q",
+    "v",
+    "u",
+    "a",
+    "base_force",
+    "upper",
+    "lower",
+    "payload",
+    "final_time",
+)
 
 
 # ------------------------------------------------------------ atomic files
@@ -444,6 +467,7 @@ def summarize(
     timings: dict | None = None,
     command: Sequence[str] | None = None,
     has_trajectory: bool | None = None,
+    extra: dict | None = None,
 ) -> dict:
     """The ``summary.json`` record of a finished run.
 
@@ -463,6 +487,9 @@ def summarize(
         The command line, when run from the CLI.
     has_trajectory
         Whether a ``trajectory.npz`` goes with it (default: when there is a solution).
+    extra
+        More top-level sections (e.g. ``"direct"`` and ``"comparison"`` of
+        ``maxload solve --method both``).
     """
     from maxload.bvp import TPBVPResult
     from maxload.search import MinTimeResult, PayloadResult
@@ -516,7 +543,154 @@ def summarize(
     out["trajectory"] = (
         TRAJECTORY_FILE if (sol is not None if has_trajectory is None else has_trajectory) else None
     )
+    out.update(extra or {})
     return out
+
+
+def direct_section(
+    result: DirectResult,
+    verification: Any = None,
+    *,
+    timings: dict | None = None,
+    trajectory: str | None = None,
+) -> dict:
+    """The outcome of the direct method (:func:`~maxload.direct.max_payload_direct`).
+
+    The ``"direct"`` section of a ``maxload solve --method both`` summary, and
+    the fields of a ``"direct"`` summary (:func:`summarize_direct`).
+
+    ``success`` is the NLP's convergence and, when a verification is given, its
+    passing; ``payload`` is ``null`` when IPOPT did not converge (its last
+    iterate is no answer).  ``solution`` is :meth:`DirectResult.summary`.
+    """
+    ok = bool(result.success) and (verification is None or bool(verification.passed))
+    if not result.success:
+        message = f"NLP not solved: {result.message}"
+    elif not ok:
+        message = f"verification failed: {verification.message}"
+    else:
+        message = f"NLP solved: {result.message}"
+    return {
+        "success": ok,
+        "status": "complete" if ok else "infeasible",
+        "result_status": int(result.status),
+        "message": message,
+        "method": result.method,
+        "nodes": int(result.nodes),
+        "payload": _finite(result.payload) if result.success else None,
+        "final_time": _finite(result.final_time),
+        "solution": result.summary(),
+        "verification": None if verification is None else verification.to_dict(),
+        "timings": dict(timings or {"solve": float(result.solve_time)}),
+        "trajectory": trajectory,
+    }
+
+
+def summarize_direct(
+    result: DirectResult,
+    task: Task,
+    *,
+    verification: Any = None,
+    timings: dict | None = None,
+    command: Sequence[str] | None = None,
+    has_trajectory: bool | None = None,
+) -> dict:
+    """The ``summary.json`` of a direct-method run (kind ``"direct"``).
+
+    The same top-level fields as the other kinds (``payload`` [kg],
+    ``final_time`` [s], ``verification``, ``solution``, ``timings``, ...), plus
+    ``method`` and ``nodes``; ``bracket`` is ``null`` and ``probes`` empty.
+
+    Parameters
+    ----------
+    result
+        A :class:`~maxload.direct.DirectResult`.
+    verification
+        Its :func:`~maxload.direct.verify_direct` (None when the NLP failed).
+    has_trajectory
+        Whether a ``trajectory.npz`` goes with it (default: when the NLP converged).
+    """
+    if has_trajectory is None:
+        has_trajectory = bool(result.success)
+    timings = dict(timings or {})
+    timings.setdefault("solve", float(result.solve_time))
+    sec = direct_section(
+        result,
+        verification,
+        timings=timings,
+        trajectory=TRAJECTORY_FILE if has_trajectory else None,
+    )
+    out = _base("direct", sec.pop("status"), task, command)
+    out.update(sec)
+    out.update(bracket=None, probes=[], diagnosis=None)
+    return out
+
+
+def direct_arrays(result: DirectResult, task: Task) -> dict[str, np.ndarray]:
+    """The arrays of a direct ``trajectory.npz`` (see :data:`DIRECT_TRAJECTORY_KEYS`).
+
+    ``t`` [s] are the collocation points; ``q``, ``v``, ``a`` [rad, rad/s,
+    rad/s²], ``u``, ``upper``, ``lower`` [N·m] the arm's, ``base_force`` the
+    base rows of RNEA; ``method`` and ``nodes`` name the scheme.
+    """
+    task = task_at(task, result.final_time)
+    t = np.asarray(result.t, dtype=float)
+    arrays: dict[str, np.ndarray] = {
+        "t": t,
+        "q": np.asarray(result.q, dtype=float),
+        "v": np.asarray(result.v, dtype=float),
+        "u": np.asarray(result.u, dtype=float),
+        "a": np.asarray(result.a, dtype=float),
+        "base_force": np.asarray(result.base_force, dtype=float),
+        "upper": np.asarray(result.upper, dtype=float),
+        "lower": np.asarray(result.lower, dtype=float),
+        "payload": np.float64(result.payload),
+        "final_time": np.float64(result.final_time),
+        "method": np.str_(result.method),
+        "nodes": np.int64(result.nodes),
+        "arm_joints": np.array(task.robot.arm_joints, dtype=np.str_),
+        "base_joints": np.array(task.robot.base_joints, dtype=np.str_),
+    }
+    if result.base_upper is not None and result.base_lower is not None:
+        arrays["base_upper"] = np.asarray(result.base_upper, dtype=float)
+        arrays["base_lower"] = np.asarray(result.base_lower, dtype=float)
+    n_base = task.robot.n_base
+    if n_base:
+        qr, vr, _ar = task.base_motion(t)
+        arrays["q_base"] = np.asarray(qr, dtype=float).reshape(n_base, t.size)
+        arrays["v_base"] = np.asarray(vr, dtype=float).reshape(n_base, t.size)
+    return arrays
+
+
+def write_direct_result(
+    directory: str | os.PathLike[str],
+    result: DirectResult,
+    task: Task,
+    *,
+    verification: Any = None,
+    timings: dict | None = None,
+    command: Sequence[str] | None = None,
+) -> dict:
+    """Write a direct-method run into ``directory``: trajectory (when solved), then summary.
+
+    Returns
+    -------
+    dict
+        The summary written (:func:`summarize_direct`).
+    """
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    if result.success:
+        write_npz(d / TRAJECTORY_FILE, direct_arrays(result, task))
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            (d / TRAJECTORY_FILE).unlink()
+    summary = summarize_direct(
+        result, task, verification=verification, timings=timings, command=command
+    )
+    write_json(d / SUMMARY_FILE, summary)
+    log.info("wrote direct result %s (%s)", d, summary["status"])
+    return summary
 
 
 def interrupted_summary(
@@ -699,7 +873,7 @@ def prepare_directory(
     d.mkdir(parents=True, exist_ok=True)
     from maxload.plots import figure_files
 
-    old = [TRAJECTORY_FILE, PLAYBACK_FILE, *figure_files(), *stale]
+    old = [TRAJECTORY_FILE, DIRECT_TRAJECTORY_FILE, PLAYBACK_FILE, *figure_files(), *stale]
     if not resume:
         old.append(PROBES_FILE)
     for name in old:
@@ -717,11 +891,13 @@ def write_result(
     verification: Any = None,
     timings: dict | None = None,
     command: Sequence[str] | None = None,
+    extra: dict | None = None,
 ) -> dict:
     """Write a finished run into ``directory``: trajectory, checkpoint, then summary.
 
     ``summary.json`` is written last, so a directory whose summary says
-    ``"complete"`` has all its files.
+    ``"complete"`` has all its files.  ``extra`` adds top-level sections to the
+    summary (see :func:`summarize`).
 
     Returns
     -------
@@ -750,7 +926,9 @@ def write_result(
             bracket=tuple(result.bracket),
             payload=result.payload if kind == "min-time" else None,
         )
-    summary = summarize(result, task, verification=verification, timings=timings, command=command)
+    summary = summarize(
+        result, task, verification=verification, timings=timings, command=command, extra=extra
+    )
     write_json(d / SUMMARY_FILE, summary)
     log.info("wrote result %s (%s)", d, summary["status"])
     return summary
@@ -842,6 +1020,83 @@ class SavedTrajectory:
 
 
 @dataclass
+class SavedDirectTrajectory:
+    """A direct solution read from a direct ``trajectory.npz`` (:func:`direct_arrays`).
+
+    It has the fields the figures need (:mod:`maxload.plots`), on the
+    collocation points, but no costate and no solve_bvp mesh: it cannot be
+    re-solved as a TPBVP.
+
+    Attributes
+    ----------
+    t : (P,) [s]
+    q, v, a : (m, P) [rad or m, rad/s or m/s, rad/s² or m/s²]
+    u, upper, lower : (m, P) [N·m or N]
+    base_force : (n_base, P) [N or N·m]
+    base_upper, base_lower : (n_base, P) or None
+    payload : float [kg]
+    final_time : float [s]
+    method : str
+    nodes : int
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    u: np.ndarray
+    a: np.ndarray
+    base_force: np.ndarray
+    upper: np.ndarray
+    lower: np.ndarray
+    payload: float
+    final_time: float
+    method: str = ""
+    nodes: int = 0
+    base_upper: np.ndarray | None = None
+    base_lower: np.ndarray | None = None
+    q_base: np.ndarray | None = None
+    v_base: np.ndarray | None = None
+    arm_joints: tuple[str, ...] = ()
+    base_joints: tuple[str, ...] = ()
+    task_name: str = ""
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], task_name: str = "") -> SavedDirectTrajectory:
+        """Read a direct ``trajectory.npz``.
+
+        Raises
+        ------
+        ResultFileError
+            Missing, corrupt, or without one of :data:`DIRECT_TRAJECTORY_KEYS`.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ResultFileError(f"{path}: missing (the result has no trajectory file)")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: np.array(data[k]) for k in data.files}
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+            raise ResultFileError(f"{path}: corrupt trajectory file ({exc})") from None
+        missing = [k for k in DIRECT_TRAJECTORY_KEYS if k not in arrays]
+        if missing:
+            raise ResultFileError(f"{path}: not a direct-method trajectory (missing {missing})")
+        known = {f.name for f in dataclasses.fields(cls)}
+        kw: dict[str, Any] = {}
+        for k, a in arrays.items():
+            if k in ("payload", "final_time"):
+                kw[k] = float(a)
+            elif k == "nodes":
+                kw[k] = int(a)
+            elif k == "method":
+                kw[k] = str(a)
+            elif k in ("arm_joints", "base_joints"):
+                kw[k] = tuple(str(x) for x in a.tolist())
+            elif k in known:
+                kw[k] = a
+        return cls(task_name=task_name, **kw)
+
+
+@dataclass
 class SavedResult:
     """A result directory read by :func:`load_result`.
 
@@ -893,7 +1148,16 @@ class SavedResult:
         return [probe_from_dict(p, str(self.path / SUMMARY_FILE)) for p in self.summary["probes"]]
 
     def require_trajectory(self) -> None:
-        """Raise ResultFileError, saying why, when the result has no solution."""
+        """Raise ResultFileError, saying why, when the result has no TPBVP solution.
+
+        A ``"direct"`` result has none to re-solve (see :meth:`direct_trajectory`).
+        """
+        if self.kind == "direct":
+            raise ResultFileError(
+                f"{self.path} is a direct-method result: a collocation solution with no "
+                "TPBVP mesh to re-solve (its open-loop replay is the 'verification' of "
+                f"its {SUMMARY_FILE}; 'maxload plot' draws it)"
+            )
         if self.has_trajectory:
             return
         if self.kind == "sweep":
@@ -920,11 +1184,30 @@ class SavedResult:
             )
         return self._trajectory
 
+    def direct_trajectory(self) -> SavedDirectTrajectory:
+        """The saved solution of a ``"direct"`` result.
+
+        Raises
+        ------
+        ResultFileError
+            Not a direct result, no trajectory (the NLP failed), or a corrupt file.
+        """
+        if self.kind != "direct":
+            raise ResultFileError(f"{self.path} is not a direct-method result ({self.kind})")
+        if not self.has_trajectory:
+            raise ResultFileError(
+                f"{self.path} holds no trajectory (status {self.status!r}: "
+                f"{self.summary.get('message', '')})"
+            )
+        return SavedDirectTrajectory.load(
+            self.path / str(self.summary["trajectory"]), self.task_name
+        )
+
     def task(self) -> Task:
         """The task of the run, rebuilt from the saved document, at the run's final time."""
         task = task_from_record(self.summary, str(self.path))
         tf = self.summary.get("final_time")
-        if self.has_trajectory:
+        if self.has_trajectory and self.kind != "direct":
             tf = self.trajectory().final_time
         return task if tf is None else task_at(task, float(tf))
 
@@ -1066,7 +1349,9 @@ def summary_table(summary: dict) -> str:
         n = len(summary["probes"])
         rows.append(("probes", f"{n} ({_cell(summary.get('timings', {}).get('probes'))} s)"))
     sol = summary.get("solution")
-    if sol:
+    if sol and summary.get("kind") == "direct":
+        rows += _direct_rows(summary)
+    elif sol:
         rows.append(
             (
                 "solution",
@@ -1086,6 +1371,48 @@ def summary_table(summary: dict) -> str:
     return "\n".join(f"{k.ljust(width)}  {v}" for k, v in rows)
 
 
+def _direct_rows(sec: dict) -> list[tuple[str, str]]:
+    """Rows of a direct-method outcome: scheme, solver, NLP size, replay error."""
+    sol = sec.get("solution") or {}
+    rows = [
+        (
+            "method",
+            f"direct transcription, {sol.get('method')}, {sol.get('nodes')} nodes "
+            f"({sol.get('points')} collocation points)",
+        ),
+        (
+            "solver",
+            f"IPOPT {sol.get('message')} (status {sol.get('status')}), "
+            f"{sol.get('iterations')} iterations, {_cell(sol.get('solve_time'))} s",
+        ),
+        (
+            "NLP",
+            f"{sol.get('n_variables')} variables, {sol.get('n_constraints')} constraints, "
+            f"constraint violation {_cell(sol.get('constraint_violation'))}",
+        ),
+    ]
+    ver = sec.get("verification")
+    if ver:
+        rows.append(("replay error", f"{_cell(ver.get('final_error'))} (final state, open loop)"))
+    return rows
+
+
+def direct_table(sec: dict) -> str:
+    """The direct section of a ``--method both`` summary as two aligned columns."""
+    rows: list[tuple[str, str]] = [("run", f"direct: {sec.get('status')}")]
+    rows.append(("message", str(sec.get("message", ""))))
+    if sec.get("payload") is not None:
+        rows.append(("payload", f"{_cell(sec['payload'])} kg"))
+    rows += _direct_rows(sec)
+    ver = sec.get("verification")
+    if ver:
+        rows.append(
+            ("verification", ("passed" if ver.get("passed") else "FAILED") + f": {ver['message']}")
+        )
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k.ljust(width)}  {v}" for k, v in rows)
+
+
 def describe_files(directory: str | os.PathLike[str]) -> list[Path]:
     """The files of a result directory (no temporary files), sorted."""
     d = Path(directory)
@@ -1093,15 +1420,21 @@ def describe_files(directory: str | os.PathLike[str]) -> list[Path]:
 
 
 __all__ = [
+    "DIRECT_TRAJECTORY_FILE",
+    "DIRECT_TRAJECTORY_KEYS",
     "PLAYBACK_FILE",
     "PROBES_FILE",
     "SCHEMA",
     "SUMMARY_FILE",
     "TRAJECTORY_FILE",
+    "SavedDirectTrajectory",
     "SavedResult",
     "SavedTrajectory",
     "SearchCheckpoint",
     "atomic_writer",
+    "direct_arrays",
+    "direct_section",
+    "direct_table",
     "dumps",
     "format_table",
     "interrupted_summary",
@@ -1113,10 +1446,12 @@ __all__ = [
     "probe_table",
     "read_probes",
     "summarize",
+    "summarize_direct",
     "summary_table",
     "task_at",
     "task_from_record",
     "trajectory_arrays",
+    "write_direct_result",
     "write_json",
     "write_npz",
     "write_probes",
