@@ -204,11 +204,6 @@ def test_bad_constant(bound) -> None:
     _expect("bound", DCMotorBounds.constant, bound)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="from_stall/constant forward a non-positive stall torque or bound to the "
-    "constructor, whose error names 'k1' instead of the argument the caller passed",
-)
 @pytest.mark.parametrize(
     ("fn", "args", "field"),
     [
@@ -238,13 +233,17 @@ def test_bounds_are_frozen() -> None:
         b.k1 = np.ones(2)  # type: ignore[misc]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="upper/lower/violation do not check the shape of v: a velocity vector of the "
-    "wrong length fails inside numpy broadcasting with a bare ValueError, not an "
-    "InvalidValueError naming 'v'",
-)
 @pytest.mark.parametrize("method", ["upper", "lower"])
 def test_wrong_velocity_shape_names_v(method: str) -> None:
     b = DCMotorBounds(CASE1_K1, CASE1_K2)
     _expect("v", getattr(b, method), np.zeros(3))
+
+
+def test_violation_checks_shapes() -> None:
+    b = DCMotorBounds(CASE1_K1, CASE1_K2)
+    _expect("v", b.violation, np.zeros(2), np.zeros(3))
+    _expect("u", b.violation, np.zeros((3, 4)), np.zeros((2, 4)))
+    _expect("v", b.violation, np.zeros((2, 4)), np.zeros((2, 5)))
+    _expect("v", b.violation, np.zeros((2, 2)), np.zeros(2))  # (n,) v with (n, N) u is ambiguous
+    _expect("v", b.upper, [["a", "b"]])
+    np.testing.assert_array_equal(b.violation([0.0, 0.0], [0.0, 0.0]), [0.0, 0.0])

@@ -9,6 +9,7 @@ ODE along a straight line, and the closed-form kinematics of the two-link arm.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -152,6 +153,35 @@ def test_heading_matches_closed_form(start, end, duration, offset, heading) -> N
     np.testing.assert_allclose(q[2], expected, rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("offset", [0.01, 1e-3, 1e-6, 1e-9])
+@pytest.mark.parametrize("heading", [0.0, 2.5, -2.0, 3.1])
+def test_stiff_heading_matches_closed_form(offset: float, heading: float) -> None:
+    """A small L0 makes the heading ODE stiff (rate |d| / L0): no hang, still accurate,
+    also inside the thin layer near s = 0 where the base turns onto the line."""
+    start = time.perf_counter()
+    m = DifferentialDrive(CASE1_START, CASE1_END, CASE1_TF, offset=offset, heading=heading)
+    assert time.perf_counter() - start < 2.0
+    s = np.concatenate([np.geomspace(1e-14, 1.0, 4001), np.linspace(0.0, 1.0, 401)])
+    t = CASE1_TF * np.array([_quintic_inverse(x) for x in s])
+    q, v, _ = m(t)
+    expected = heading_closed_form(quintic(t, CASE1_TF)[0], CASE1_START, CASE1_END, offset, heading)
+    np.testing.assert_allclose(wrap_angle(q[2] - expected), 0.0, rtol=0, atol=1e-9)
+    residual = v[0] * np.sin(q[2]) - v[1] * np.cos(q[2]) + offset * v[2]  # Eq. 37
+    assert np.max(np.abs(residual)) <= 1e-10
+
+
+def _quintic_inverse(s: float) -> float:
+    """τ with 10τ³ − 15τ⁴ + 6τ⁵ = s (bisection)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid**3 * (10.0 - 15.0 * mid + 6.0 * mid**2) < s:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 def test_rolling_constraint_holds_on_a_grid(motion: DifferentialDrive) -> None:
     t = np.linspace(0.0, CASE1_TF, 201)
     q, v, _ = motion(t)
@@ -240,6 +270,33 @@ def test_bad_differential_drive(kwargs: dict, field: str) -> None:
     with pytest.raises(InvalidValueError) as info:
         DifferentialDrive(**kwargs)
     assert info.value.field == field
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        (dict(offset=1e-10), "base_motion.offset"),  # |d| / L0 = 9e9 > 1e9
+        (dict(offset="abc"), "base_motion.offset"),
+        (dict(heading=math.inf), "base_motion.heading"),
+        (dict(duration=1e-300), "duration"),
+        (dict(duration=1e308), "duration"),
+        (dict(start=(1e308, 0.0), end=(-1e308, 0.0)), "base_motion.offset"),
+    ],
+)
+def test_differential_drive_out_of_range(kwargs: dict, field: str) -> None:
+    args = dict(start=CASE1_START, end=CASE1_END, duration=CASE1_TF, offset=L0) | kwargs
+    with pytest.raises(InvalidValueError) as info:
+        DifferentialDrive(**args)
+    assert info.value.field == field
+
+
+def test_with_duration_reuses_the_heading(motion: DifferentialDrive) -> None:
+    slow = motion.with_duration(3.7)
+    assert slow.final_heading == motion.final_heading
+    np.testing.assert_array_equal(slow(0.4 * 3.7)[0], motion(0.4 * CASE1_TF)[0])
+    assert motion.duration == CASE1_TF
+    with pytest.raises(InvalidValueError):
+        motion.with_duration(0.0)
 
 
 # ------------------------------------------------------------ track (Case 2)
@@ -558,11 +615,6 @@ def test_ik_empty_branch_and_bad_target(wheeled: Robot) -> None:
     assert info.value.field == "target"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="inverse_kinematics: a branch naming a joint that is not an arm joint fails in "
-    "tuple.index with a bare ValueError instead of a MaxloadError listing the arm joints",
-)
 def test_ik_branch_with_unknown_joint(wheeled: Robot) -> None:
     with pytest.raises(maxload.MaxloadError) as info:
         inverse_kinematics(
@@ -571,11 +623,39 @@ def test_ik_branch_with_unknown_joint(wheeled: Robot) -> None:
     assert "elbow" in str(info.value) and "joint2" in str(info.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="augmented_jacobian/joint_accelerations index q and q̇ without np.asarray: a list "
-    "raises TypeError (q[robot.base_q]) or a Boost.Python ArgumentError (forwardKinematics)",
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda r, m: augmented_jacobian(r, [0.0] * 4, AXES_XY, m), "q"),
+        (lambda r, m: augmented_jacobian(r, [0.0] * 5, ("x", "y"), m), "axes"),
+        (
+            lambda r, m: joint_velocities(r, [0.7, 0.2, 0, 1, 1], [0.1], [0, 0], AXES_XY, m),
+            "tool_velocity",
+        ),
+        (
+            lambda r, m: joint_velocities(r, [0.7, 0.2, 0, 1, 1], [0.1, 0], [0], AXES_XY, m),
+            "base_velocity",
+        ),
+        (
+            lambda r, m: joint_accelerations(
+                r, [0.7, 0.2, 0, 1, 1], [0] * 4, [0, 0], [0, 0], AXES_XY, m
+            ),
+            "qdot",
+        ),
+        (
+            lambda r, m: joint_accelerations(
+                r, [0.7, 0.2, 0, 1, 1], [0] * 5, [0, 0], [0, math.nan], AXES_XY, m
+            ),
+            "base_acceleration",
+        ),
+    ],
 )
+def test_jacobian_arguments_of_the_wrong_shape(wheeled: Robot, motion, call, field: str) -> None:
+    with pytest.raises(InvalidValueError) as info:
+        call(wheeled, motion)
+    assert info.value.field == field
+
+
 def test_joint_velocities_and_accelerations_accept_sequences(wheeled: Robot, motion) -> None:
     q = [0.75, 0.2, 0.0, 1.0, 1.0]
     qd = [0.0, 0.0, 0.0, 0.1, 0.2]

@@ -238,9 +238,9 @@ def expect_task_error(field: str, text: str | None = None, doc: dict | None = No
 
 def test_unknown_task_name() -> None:
     with pytest.raises(UnknownNameError) as info:
-        load_task("wheeled-3link")
+        load_task("wheeled-9link")
     msg = str(info.value)
-    assert "wheeled-3link" in msg
+    assert "wheeled-9link" in msg
     for name in BUNDLED:
         assert name in msg
 
@@ -333,11 +333,11 @@ def test_both_joint_values_and_tool_points() -> None:
 
 
 def test_unknown_robot_name() -> None:
-    text = CASE1_TEXT.replace('name = "wheeled-2link"\ngravity', 'name = "wheeled-3link"\ngravity')
-    assert "wheeled-3link" in text
+    text = CASE1_TEXT.replace('name = "wheeled-2link"\ngravity', 'name = "wheeled-9link"\ngravity')
+    assert "wheeled-9link" in text
     err = expect_task_error("robot", text)
     msg = str(err)
-    assert "wheeled-3link" in msg and "puma-track" in msg  # names what exists
+    assert "wheeled-9link" in msg and "puma-track" in msg  # names what exists
 
 
 def test_robot_name_and_urdf_together() -> None:
@@ -432,10 +432,6 @@ CRASHES = {
 }
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="task_from_dict lets non-MaxloadError exceptions (or a hang) escape: see CRASHES",
-)
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 @pytest.mark.parametrize("case", list(CRASHES))
 def test_found_crashes_raise_task_errors(case: str) -> None:
@@ -444,20 +440,74 @@ def test_found_crashes_raise_task_errors(case: str) -> None:
             task_from_dict(copy.deepcopy(CRASHES[case]))
 
 
-@pytest.mark.xfail(
-    strict=True, reason="tomllib raises RecursionError on deep nesting; not turned into TaskError"
-)
 def test_deeply_nested_toml_is_a_task_error() -> None:
     with pytest.raises(TaskError):
         task_from_toml("x = " + "[" * 5000 + "]" * 5000)
 
 
-@pytest.mark.xfail(
-    strict=True, reason="load_task: Path.is_file() raises OSError (name too long) for long names"
-)
 def test_overlong_task_name_is_a_maxload_error() -> None:
     with pytest.raises(MaxloadError):
         load_task("x" * 5000)
+
+
+CRASH_FIELDS = {
+    "huge integer final_time": "final_time",
+    "huge integer in a vector": "actuators.k1",
+    "huge integer weight": "cost.W2",
+    "huge integer in a matrix": "cost.W2",
+    "final_time 1e308": "final_time",
+    "final_time 1e-300": "final_time",
+    "base path of 1e300 m": "base_motion.start",
+    "list inside axes": "boundary.axes",
+    "URDF path too long": "robot",
+    "offset 1e-9 (hang)": "base_motion.offset",
+}
+
+
+@pytest.mark.parametrize("case", list(CRASHES))
+def test_found_crashes_name_the_field(case: str) -> None:
+    with time_limit(HANG_S):
+        err = expect_task_error(CRASH_FIELDS[case], doc=copy.deepcopy(CRASHES[case]))
+    assert len(str(err)) < 400  # huge integers and long paths are cut in the message
+
+
+@pytest.mark.parametrize(
+    ("dotted", "value", "field"),
+    [
+        ("final_time", 1e-4, "final_time"),
+        ("final_time", 2e4, "final_time"),
+        ("base_motion__end", [2e4, 0.0], "base_motion.end"),
+        ("base_motion__offset", 5e-4, "base_motion.offset"),
+        ("base_motion__heading", 1e5, "base_motion.heading"),
+        ("actuators__k1", [1e13, 1.0], "actuators.k1"),
+        ("cost__W2", [[1e13, 0.0], [0.0, 1.0]], "cost.W2"),
+        ("search__final_time_max", 1e5, "search.final_time_max"),
+    ],
+)
+def test_physical_ranges(dotted: str, value: Any, field: str) -> None:
+    expect_task_error(field, doc=_case1(**{dotted: value}))
+
+
+def test_range_ends_are_accepted() -> None:
+    task = task_from_dict(_case1(final_time=1e-3, base_motion__offset=1e-3))
+    assert task.final_time == 1e-3 and task.base_motion.offset == 1e-3
+
+
+def test_non_diagonal_r_is_a_task_error() -> None:
+    """Eq. 32's per-joint clip minimises H over the torque box only for a diagonal R."""
+    err = expect_task_error("cost.R", doc=_case1(cost__R=[[1e-5, 4e-6], [4e-6, 1e-5]]))
+    assert "diagonal" in str(err)
+    task = task_from_dict(_case1(cost__R=[[1e-5, 0.0], [0.0, 2e-5]]))
+    np.testing.assert_array_equal(task.R, np.diag([1e-5, 2e-5]))
+
+
+def test_branch_sign_must_not_be_a_boolean() -> None:
+    expect_task_error(
+        "boundary.branch",
+        case1_with_tool_points(
+            TOOL_BOUNDARY.replace("branch = { joint2 = 1 }", "branch = { joint2 = true }")
+        ),
+    )
 
 
 # --------------------------------------------------------- property-based tests
@@ -601,11 +651,6 @@ PROPERTY_SETTINGS = settings(
 )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="crash found: integers beyond float range (here final_time = 2**1024) raise "
-    "OverflowError from float() in the field readers; see CRASHES for the other classes",
-)
 @PROPERTY_SETTINGS
 @given(doc=task_documents(wild_values()), as_toml=st.booleans())
 @example(doc={**BASES["single-link"], "final_time": 2**1024}, as_toml=True)

@@ -57,6 +57,8 @@ class DCMotorBounds:
         """Bounds from stall torques τ_s [N·m] and no-load speeds ω_s [rad/s]."""
         ts = _vector("stall_torque", stall_torque)
         ws = _vector("no_load_speed", no_load_speed, ts.size)
+        if np.any(ts <= 0):
+            raise InvalidValueError("stall_torque", stall_torque, "stall torques > 0 [N·m]")
         if np.any(ws <= 0):
             raise InvalidValueError("no_load_speed", no_load_speed, "speeds > 0 [rad/s]")
         return cls(ts, ts / ws)
@@ -65,6 +67,8 @@ class DCMotorBounds:
     def constant(cls, bound: Sequence[float]) -> DCMotorBounds:
         """Speed-independent symmetric bounds ``|u| ≤ bound`` [N·m]."""
         b = _vector("bound", bound)
+        if np.any(b <= 0):
+            raise InvalidValueError("bound", bound, "bounds > 0 [N·m]")
         return cls(b, np.zeros_like(b))
 
     @property
@@ -78,23 +82,43 @@ class DCMotorBounds:
         with np.errstate(divide="ignore"):
             return np.where(self.k2 > 0, self.k1 / np.where(self.k2 > 0, self.k2, 1.0), np.inf)
 
+    def _velocity(self, v: np.ndarray, name: str = "v") -> np.ndarray:
+        """``v`` as a float array of shape (n,) or (n, N); InvalidValueError otherwise."""
+        expected = f"an array of shape ({self.n},) or ({self.n}, N)"
+        try:
+            arr = np.asarray(v, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidValueError(name, v, expected) from None
+        if arr.ndim == 0 or arr.shape[0] != self.n:
+            raise InvalidValueError(name, f"an array of shape {arr.shape}", expected)
+        return arr
+
     def upper(self, v: np.ndarray) -> np.ndarray:
         """U⁺(v) = K₁ − K₂ v; ``v`` is (n,) or (n, N) [rad/s]; same shape out [N·m]."""
-        v = np.asarray(v, dtype=float)
+        v = self._velocity(v)
         k1 = self.k1.reshape((-1,) + (1,) * (v.ndim - 1))
         k2 = self.k2.reshape((-1,) + (1,) * (v.ndim - 1))
         return k1 - k2 * v
 
     def lower(self, v: np.ndarray) -> np.ndarray:
         """U⁻(v) = −K₁ − K₂ v; ``v`` is (n,) or (n, N) [rad/s]; same shape out [N·m]."""
-        v = np.asarray(v, dtype=float)
+        v = self._velocity(v)
         k1 = self.k1.reshape((-1,) + (1,) * (v.ndim - 1))
         k2 = self.k2.reshape((-1,) + (1,) * (v.ndim - 1))
         return -k1 - k2 * v
 
     def violation(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Relative bound violation max(u − U⁺, U⁻ − u, 0) / K₁, same shape as ``u`` [1]."""
-        u = np.asarray(u, dtype=float)
+        u = self._velocity(u, "u")
+        v = self._velocity(v)
+        try:
+            if u.ndim != v.ndim:
+                raise ValueError
+            np.broadcast_shapes(u.shape, v.shape)
+        except ValueError:
+            raise InvalidValueError(
+                "v", f"an array of shape {v.shape}", f"the shape of u, {u.shape}"
+            ) from None
         k1 = self.k1.reshape((-1,) + (1,) * (u.ndim - 1))
         over = np.maximum(u - self.upper(v), self.lower(v) - u)
         return np.maximum(over, 0.0) / k1

@@ -14,6 +14,7 @@ accelerations of Eq. 5–6, and inverse kinematics of tool boundary points.
 
 from __future__ import annotations
 
+import copy
 import logging
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -24,7 +25,7 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
-from maxload.errors import InvalidValueError, SingularConfigurationError
+from maxload.errors import InvalidValueError, SingularConfigurationError, UnknownNameError
 from maxload.robot import Robot
 
 log = logging.getLogger(__name__)
@@ -32,6 +33,17 @@ log = logging.getLogger(__name__)
 #: Relative and absolute tolerance of the heading integration [1, rad].
 HEADING_RTOL = 1e-12
 HEADING_ATOL = 1e-13
+#: |end − start| / L₀ beyond which the heading equation is integrated with Radau [1].
+HEADING_STIFF = 100.0
+#: Relative tolerance of that implicit integration [1].
+HEADING_RTOL_STIFF = 1e-10
+#: |end − start| / L₀ beyond which the heading spline gets a finer grid near s = 0 [1].
+HEADING_LAYER = 5.0
+#: Largest |end − start| / L₀ accepted [1].
+HEADING_MAX_STIFFNESS = 1e9
+#: Admissible durations of a base motion [s] (outside, the quintic's 1/T² over- or underflows).
+DURATION_MIN = 1e-9
+DURATION_MAX = 1e9
 #: Intervals of the spline through the integrated heading.
 HEADING_SAMPLES = 2000
 
@@ -141,11 +153,19 @@ class DifferentialDrive(BaseMotion):
 
         θ̇₀ = (ẏ_f cos θ₀ − ẋ_f sin θ₀) / L₀                         (Eq. 39)
 
-    integrated with ``solve_ivp`` (DOP853, rtol = 1e-12) from ``heading``, and
+    With ``(ẋ_f, ẏ_f) = d ṡ`` (``d = end − start``, ``s`` the quintic path
+    parameter) this is ``θ̇₀ = ṡ dθ₀/ds`` with
+
+        dθ₀/ds = (d_y cos θ₀ − d_x sin θ₀) / L₀,
+
+    which does not depend on the timing: it is integrated once over
+    s ∈ [0, 1] with ``solve_ivp`` from ``heading`` (DOP853, rtol = 1e-12; the
+    implicit Radau method, rtol = 1e-10, when ``|d| / L₀`` makes the equation
+    stiff), and θ₀(t) = θ₀(s(t)).  Finally
 
         θ̈₀ = (ÿ_f cos θ₀ − ẍ_f sin θ₀ − θ̇₀ (ẏ_f sin θ₀ + ẋ_f cos θ₀)) / L₀
 
-    from its time derivative.  ``q_r = [x_f, y_f, θ₀]``.
+    from the time derivative of Eq. 39.  ``q_r = [x_f, y_f, θ₀]``.
 
     Parameters
     ----------
@@ -153,9 +173,17 @@ class DifferentialDrive(BaseMotion):
         Base point F at t = 0 and t = duration.
     duration : float [s]
     offset : float [m]
-        L₀, distance from the wheel axle midpoint (base centre of mass) to F.
+        L₀, distance from the wheel axle midpoint (base centre of mass) to F;
+        ``|end − start| / L₀`` at most 1e9.
     heading : float [rad]
         θ₀(0).
+
+    Raises
+    ------
+    InvalidValueError
+        A start or end that is not two finite numbers, a duration outside
+        [1e-9, 1e9] s, an offset that is not > 0 or too small for the segment,
+        a heading that is not finite.
     """
 
     start: np.ndarray
@@ -166,41 +194,55 @@ class DifferentialDrive(BaseMotion):
     n: int = field(init=False, default=3)
 
     def __post_init__(self) -> None:
-        self.start = np.asarray(self.start, dtype=float).reshape(-1)
-        self.end = np.asarray(self.end, dtype=float).reshape(-1)
-        for name, val in (("base_motion.start", self.start), ("base_motion.end", self.end)):
-            if val.shape != (2,) or not np.all(np.isfinite(val)):
-                raise InvalidValueError(name, val.tolist(), "two finite numbers [m]")
+        self.start = _finite_vector("base_motion.start", self.start, 2, "two finite numbers [m]")
+        self.end = _finite_vector("base_motion.end", self.end, 2, "two finite numbers [m]")
         _check_duration(self.duration)
-        if not (np.isfinite(self.offset) and self.offset > 0):
+        self.offset = _finite_scalar("base_motion.offset", self.offset, "L0 > 0 [m]")
+        if not self.offset > 0:
             raise InvalidValueError("base_motion.offset", self.offset, "L0 > 0 [m]")
+        self.heading = _finite_scalar("base_motion.heading", self.heading, "a finite angle [rad]")
         self.n = 3
-        d = self.end - self.start
+        with np.errstate(over="ignore"):
+            d = self.end - self.start
+            stiffness = float(np.hypot(d[0], d[1])) / self.offset
+        if not (np.isfinite(stiffness) and stiffness <= HEADING_MAX_STIFFNESS):
+            raise InvalidValueError(
+                "base_motion.offset",
+                self.offset,
+                f"L0 ≥ |end − start| / {HEADING_MAX_STIFFNESS:g} [m] (|end − start| = "
+                f"{float(np.hypot(d[0], d[1])):.6g} m)",
+            )
+        L0 = self.offset
 
-        def rhs_vec(t: np.ndarray, th: np.ndarray) -> np.ndarray:
-            _, ds, _ = quintic(t, self.duration)
-            return (d[1] * ds * np.cos(th) - d[0] * ds * np.sin(th)) / self.offset
+        def slope(th: np.ndarray) -> np.ndarray:  # dθ₀/ds
+            return (d[1] * np.cos(th) - d[0] * np.sin(th)) / L0
 
-        def rhs(t: float, th: np.ndarray) -> np.ndarray:
-            return np.atleast_1d(rhs_vec(np.asarray(t), th[0]))
+        def rhs(_s: float, th: np.ndarray) -> np.ndarray:
+            return slope(th)
 
-        sol = solve_ivp(
-            rhs,
-            (0.0, self.duration),
-            [float(self.heading)],
-            method="DOP853",
-            rtol=HEADING_RTOL,
-            atol=HEADING_ATOL,
-            dense_output=True,
-        )
-        if not sol.success:  # pragma: no cover - smooth scalar ODE
+        if stiffness <= HEADING_STIFF:
+            options = dict(method="DOP853", rtol=HEADING_RTOL, atol=HEADING_ATOL)
+        else:
+            # dθ₀/ds relaxes to the line's direction at the rate |d| / L₀: an explicit
+            # method needs of the order of |d| / L₀ steps, an implicit one a few hundred.
+            def jac(_s: float, th: np.ndarray) -> np.ndarray:
+                return np.array([[-(d[1] * np.sin(th[0]) + d[0] * np.cos(th[0])) / L0]])
+
+            options = dict(method="Radau", rtol=HEADING_RTOL_STIFF, atol=HEADING_ATOL, jac=jac)
+        sol = solve_ivp(rhs, (0.0, 1.0), [self.heading], dense_output=True, **options)
+        if not sol.success:  # pragma: no cover - smooth scalar ODE, bounded stiffness
             raise RuntimeError(f"heading integration failed: {sol.message}")
         # Evaluating solve_ivp's dense output loops over its steps in Python; a cubic
-        # Hermite spline through θ₀ and θ̇₀ (from Eq. 39) on a fine grid is vectorised and
-        # agrees with it to ~1e-13 rad (h⁴ error with h = T / HEADING_SAMPLES).
-        ts = np.linspace(0.0, self.duration, HEADING_SAMPLES + 1)
-        th = sol.sol(ts)[0]
-        self._heading = CubicHermiteSpline(ts, th, rhs_vec(ts, th))
+        # Hermite spline through θ₀ and dθ₀/ds (exact, from Eq. 39) on a fine grid is
+        # vectorised and agrees with it to ~1e-13 rad: its error is ~(h |d| / L₀)⁴ / 384
+        # for intervals h.  A heading that relaxes quickly (|d| / L₀ large) turns within
+        # s ≲ 80 L₀ / |d|, even from nearly backwards; a second grid resolves that layer.
+        ss = np.linspace(0.0, 1.0, HEADING_SAMPLES + 1)
+        if stiffness > HEADING_LAYER:
+            layer = np.linspace(0.0, min(1.0, 80.0 / stiffness), 4 * HEADING_SAMPLES + 1)
+            ss = np.union1d(ss, layer)
+        th = sol.sol(ss)[0]
+        self._heading = CubicHermiteSpline(ss, th, slope(th))
         self.final_heading = float(sol.y[0, -1])
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -213,8 +255,7 @@ class DifferentialDrive(BaseMotion):
         y = self.start[1] + d[1] * s
         xd, yd = d[0] * ds, d[1] * ds
         xdd, ydd = d[0] * dds, d[1] * dds
-        tc = np.clip(t, 0.0, self.duration)
-        th = self._heading(tc)
+        th = self._heading(s)
         c, sn = np.cos(th), np.sin(th)
         thd = (yd * c - xd * sn) / self.offset
         thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / self.offset
@@ -229,7 +270,7 @@ class DifferentialDrive(BaseMotion):
         ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T if inside else 0.0
         dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2 if inside else 0.0
         dx, dy = self.end - self.start
-        th = float(self._heading(min(max(t, 0.0), T)))
+        th = float(self._heading(s))
         c, sn = np.cos(th), np.sin(th)
         xd, yd, xdd, ydd = dx * ds, dy * ds, dx * dds, dy * dds
         thd = (yd * c - xd * sn) / self.offset
@@ -246,7 +287,11 @@ class DifferentialDrive(BaseMotion):
         return np.array([np.sin(th), -np.cos(th), self.offset])
 
     def with_duration(self, duration: float) -> DifferentialDrive:
-        return DifferentialDrive(self.start, self.end, duration, self.offset, self.heading)
+        # θ₀(s) does not depend on the timing: share the integrated heading.
+        _check_duration(duration)
+        out = copy.copy(self)
+        out.duration = float(duration)
+        return out
 
     def describe(self) -> dict:
         return {
@@ -305,8 +350,34 @@ class CallableBaseMotion(BaseMotion):
 
 
 def _check_duration(duration: float) -> None:
-    if not (np.isfinite(duration) and duration > 0):
-        raise InvalidValueError("duration", duration, "a final time > 0 [s]")
+    try:
+        ok = DURATION_MIN <= float(duration) <= DURATION_MAX
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if not ok:
+        raise InvalidValueError(
+            "duration", duration, f"a final time > 0 [s] in [{DURATION_MIN:g}, {DURATION_MAX:g}]"
+        )
+
+
+def _finite_scalar(name: str, value: object, expected: str) -> float:
+    try:
+        val = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidValueError(name, value, expected) from None
+    if not np.isfinite(val):
+        raise InvalidValueError(name, value, expected)
+    return val
+
+
+def _finite_vector(name: str, value: object, n: int, expected: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidValueError(name, value, expected) from None
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InvalidValueError(name, arr.tolist(), expected)
+    return arr
 
 
 # ----------------------------------------------------------------- Jacobians
@@ -316,6 +387,29 @@ def full_configuration(robot: Robot, q_r: np.ndarray, q_nr: np.ndarray) -> np.nd
     q[robot.base_q] = q_r
     q[robot.arm_q] = q_nr
     return q
+
+
+def _array(name: str, value: object, shape: tuple[int, ...], unit: str) -> np.ndarray:
+    """``value`` as a finite float array of ``shape``; InvalidValueError naming ``name``."""
+    expected = f"{shape[0]} finite numbers [{unit}]" if len(shape) == 1 else f"shape {shape}"
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidValueError(name, value, expected) from None
+    if arr.shape != shape or not np.all(np.isfinite(arr)):
+        raise InvalidValueError(name, arr.tolist(), expected)
+    return arr
+
+
+def _axes(axes: Sequence[int]) -> list[int]:
+    try:
+        out = [int(a) for a in axes]
+        ok = all(a == b and 0 <= a <= 2 for a, b in zip(out, axes, strict=True))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InvalidValueError("axes", axes, "world axes drawn from 0, 1, 2 (x, y, z)")
+    return out
 
 
 def augmented_jacobian(
@@ -335,9 +429,12 @@ def augmented_jacobian(
     Raises
     ------
     InvalidValueError
-        The rows do not add up to a square matrix.
+        ``q`` is not (nq,) finite numbers, an axis is not 0, 1 or 2, or the rows
+        do not add up to a square matrix.
     """
-    J = robot.frame_jacobian(q)[list(axes)]
+    q = _array("q", q, (robot.nq,), "m, rad")
+    axes = _axes(axes)
+    J = robot.frame_jacobian(q)[axes]
     rows = [J]
     nonholonomic = isinstance(motion, DifferentialDrive)
     nz = robot.n_base - (1 if nonholonomic else 0)
@@ -386,15 +483,19 @@ def joint_velocities(
 
     Raises
     ------
+    InvalidValueError
+        An argument of the wrong shape (or not finite).
     SingularConfigurationError
         J_a is singular at ``q`` (the message names the configuration).
     """
+    q = _array("q", q, (robot.nq,), "m, rad")
+    axes = _axes(axes)
     Ja = augmented_jacobian(robot, q, axes, motion)
-    rhs = np.zeros(robot.nv)
     m = len(axes)
-    rhs[:m] = tool_velocity
-    nz = np.size(base_velocity)
-    rhs[m : m + nz] = base_velocity
+    nz = robot.n_base - (1 if isinstance(motion, DifferentialDrive) else 0)
+    rhs = np.zeros(robot.nv)
+    rhs[:m] = _array("tool_velocity", tool_velocity, (m,), "m/s")
+    rhs[m : m + nz] = _array("base_velocity", base_velocity, (nz,), "m/s, rad/s")
     return _checked_solve(Ja, rhs, q)
 
 
@@ -411,17 +512,29 @@ def joint_accelerations(
 
     J̇ q̇ of the tool comes from Pinocchio's classical acceleration with q̈ = 0;
     J̇_z = 0; J̇_c q̇ = θ̇₀ (ẋ_f cos θ₀ + ẏ_f sin θ₀) for the differential drive.
+
+    Raises
+    ------
+    InvalidValueError
+        An argument of the wrong shape (or not finite).
+    SingularConfigurationError
+        J_a is singular at ``q``.
     """
+    q = _array("q", q, (robot.nq,), "m, rad")
+    qdot = _array("qdot", qdot, (robot.nv,), "m/s, rad/s")
+    axes = _axes(axes)
     Ja = augmented_jacobian(robot, q, axes, motion)
+    m = len(axes)
+    nz = robot.n_base - (1 if isinstance(motion, DifferentialDrive) else 0)
+    tool_acceleration = _array("tool_acceleration", tool_acceleration, (m,), "m/s²")
+    base_acceleration = _array("base_acceleration", base_acceleration, (nz,), "m/s², rad/s²")
     model, data = robot.model, robot.data
     pin.forwardKinematics(model, data, q, qdot, np.zeros(robot.nv))
     drift = pin.getFrameClassicalAcceleration(
         model, data, robot.payload_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     ).linear
-    m = len(axes)
     rhs = np.zeros(robot.nv)
-    rhs[:m] = np.asarray(tool_acceleration) - drift[list(axes)]
-    nz = np.size(base_acceleration)
+    rhs[:m] = tool_acceleration - drift[axes]
     rhs[m : m + nz] = base_acceleration
     if isinstance(motion, DifferentialDrive):
         xd, yd, thd = qdot[robot.base_v]
@@ -509,6 +622,8 @@ def inverse_kinematics(
         )
     if branch is not None:
         for joint, sign in branch.signs.items():
+            if joint not in robot.arm_joints:
+                raise UnknownNameError("arm joint", joint, robot.arm_joints)
             k = robot.arm_joints.index(joint)
             solutions = [s for s in solutions if np.sign(s[k]) == sign]
         if not solutions:

@@ -27,6 +27,7 @@ log = logging.getLogger(__name__)
 #: Bundled robots: name -> (URDF file name, payload frame, base joints).
 BUNDLED_ROBOTS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "wheeled-2link": ("wheeled_2link.urdf", "tool", ("base_x", "base_y", "base_yaw")),
+    "wheeled-3link": ("wheeled_3link.urdf", "tool", ("base_x", "base_y", "base_yaw")),
     "puma-track": ("puma_track.urdf", "tool", ("track",)),
     "single-link": ("single_link.urdf", "tool", ()),
 }
@@ -71,11 +72,17 @@ def read_urdf_text(path: str | Path) -> str:
         well-formed XML, or has no ``<robot>`` root element.
     """
     p = Path(path)
-    if not p.exists():
+    try:
+        exists, is_file = p.exists(), p.is_file()
+        size = p.stat().st_size if is_file else 0
+    except (OSError, ValueError) as exc:  # a path too long for the OS, a NUL byte, ...
+        shown = str(p) if len(str(p)) <= 200 else str(p)[:197] + "..."
+        reason = getattr(exc, "strerror", None) or exc
+        raise RobotFileError(f"cannot access URDF path {shown}: {reason}") from None
+    if not exists:
         raise RobotFileError(f"URDF file not found: {p}")
-    if not p.is_file():
+    if not is_file:
         raise RobotFileError(f"URDF path is not a file: {p}")
-    size = p.stat().st_size
     if size > MAX_URDF_BYTES:
         raise RobotFileError(f"URDF file {p} is {size} bytes; at most {MAX_URDF_BYTES} expected")
     try:

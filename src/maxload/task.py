@@ -5,7 +5,12 @@ the prescribed base motion and its nonholonomic model, the arm's boundary
 conditions (joint values, or tool points solved by inverse kinematics), the
 actuator constants, the weights W₁, W₂, R of Eq. 26, W_p, W_v, ε of Eq. 33,
 the final time and the search settings.  Every field is checked on loading
-and a wrong one raises :class:`~maxload.errors.TaskError` naming it.
+and a wrong one raises :class:`~maxload.errors.TaskError` naming it.  Magnitudes
+must be physically sensible: t_f in [1e-3, 1e4] s, coordinates, rates and
+gravity at most 1e4 in magnitude, the differential drive's offset L₀ in
+[1e-3, 1e4] m, actuator constants and weights at most 1e12.  R must be
+diagonal: with actuator bounds, Eq. 32's per-joint clip is the minimiser of H
+over the torque box only for a diagonal R.
 
 Example (the bundled ``wheeled-2link`` task)::
 
@@ -453,9 +458,11 @@ def load_task(name_or_path: str | Path) -> Task:
         try:
             is_file = p.is_file()
         except (OSError, ValueError) as exc:  # a name too long for the OS, a NUL byte
+            shown = s if len(s) <= 80 else s[:77] + "..."
             if p.suffix == ".toml" or "/" in s:
-                raise TaskError("task", f"cannot access {_short(s)}: {exc}") from None
-            raise UnknownNameError("task", _short(s), bundled) from None
+                reason = getattr(exc, "strerror", None) or exc
+                raise TaskError("task", f"cannot access {shown}: {reason}") from None
+            raise UnknownNameError("task", shown, bundled) from None
         if not is_file:
             if p.suffix == ".toml" or "/" in s:
                 raise TaskError("task", f"file not found: {s}")
@@ -486,9 +493,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     top.check_unknown(_TOP_KEYS)
     name = top.string("name", "task")
     description = top.string("description", "")
-    final_time = top.number(
-        "final_time", minimum=FINAL_TIME_RANGE[0], maximum=FINAL_TIME_RANGE[1]
-    )
+    final_time = top.number("final_time", minimum=FINAL_TIME_RANGE[0], maximum=FINAL_TIME_RANGE[1])
 
     # robot
     rt = top.table_of("robot", required=True)
