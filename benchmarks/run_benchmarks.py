@@ -35,6 +35,28 @@ import maxload  # noqa: E402
 from maxload.bvp import solve_tpbvp  # noqa: E402
 from maxload.task import task_from_dict  # noqa: E402
 
+#: Development log: each optimisation with the Case 1 / Case 2 payloads before and after
+#: (measured with the full searches when the change was made; not re-run by this script).
+OPTIMISATION_LOG = [
+    "## Optimisation log (payloads before → after each change)",
+    "",
+    "| change | Case 1 solve (10 kg) | Case 1 search | Case 1 payload | Case 2 payload |",
+    "|---|---|---|---|---|",
+    "| first version: FD Jacobian columns for (q, v), analytic costate columns | 1.0 s | "
+    "35–68 s | 10.9–12.2 kg | — |",
+    "| costate columns by differences too (the analytic block missed ∂(∂τ/∂q)/∂p₂ through "
+    "the acceleration: a correctness fix, not a speed-up) | 0.35 s | 39 s | 23.875 kg | "
+    "14.875 kg |",
+    "| warm starts coarsened to ≤ 300 nodes; failed bracket end re-probed from the best | "
+    "0.35 s | 25 s | 23.875 kg | 14.875 kg |",
+    "| heading as a vectorised cubic Hermite spline (solve_ivp's dense output loops in "
+    "Python); M, τ₀ reused for costate columns | 0.24 s | 18 s | 23.875 kg | 14.875 kg |",
+    "| no per-node fancy indexing in ReducedDynamics | 0.20 s | 15 s | 23.875 kg | 14.875 kg |",
+    "| probes capped at 1000 mesh nodes (feasible solutions need ≤ 400); preallocated "
+    "single-point f for verification | 0.20 s | 11–14 s | 23.875 kg | 14.875 kg |",
+    "",
+]
+
 
 def median_time(fn, repeats: int):
     times, out = [], None
@@ -280,6 +302,39 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for n, t in mesh.items():
         lines.append(f"| {n} | {1e3 * t:.1f} ms | {1e6 * t / n:.1f} µs |")
+    # ---- where the targets stand
+    solve_t = rows["case1 solve, analytic fun_jac"]["time"]
+    per_node = [t / n for n, t in mesh.items()]
+    linear = max(per_node) / min(per_node)
+    ur5 = scaling.get("ur5-track", {})
+    tgt = [
+        ("one Case 1 solve ≤ 0.15 s", f"{solve_t:.3f} s", solve_t <= 0.15),
+        (
+            "6-joint arm on a track (UR5): one solve ≤ 1 s",
+            f"{ur5.get('time', float('nan')):.3f} s",
+            ur5.get("time", 9.9) <= 1.0,
+        ),
+        (
+            "cost per mesh node roughly constant (≤ linear growth)",
+            f"per-node cost varies by ×{linear:.2f} over 50–800 nodes",
+            linear <= 2.0,
+        ),
+    ]
+    if searches:
+        st = searches["wheeled-2link"]["time"]
+        rt = st / searches["wheeled-2link, closed-form model"]["time"]
+        tgt.insert(1, ("full Case 1 search ≤ 2 s", f"{st:.2f} s", st <= 2.0))
+        tgt.insert(
+            2,
+            (
+                "Case 1 search no slower than the closed-form baseline (ratio ≤ 1.0)",
+                f"ratio {rt:.2f}",
+                rt <= 1.0,
+            ),
+        )
+    lines += ["", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {'yes' if c else 'no'} |" for a, b, c in tgt]
+    lines += ["", *OPTIMISATION_LOG]
     lines += [
         "",
         "## Profile of one Case 1 solve (cProfile, by own time)",
