@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 from maxload.bvp import TPBVPResult
@@ -112,15 +113,31 @@ def verify(result: TPBVPResult, task=None, grid_points: int = 2001) -> Verificat
     problem = task.problem(result.payload, final_time=tf)
     dyn = problem.dynamics
     m = problem.m
-    # open-loop control: piecewise-linear on a fine grid of the interpolant
     grid = np.linspace(0.0, tf, grid_points)
     nodes = np.union1d(grid, result.t)
     u_nodes = solution_control(task, result, nodes)
+    # open-loop control: Eq. 32 on the solution's state–costate interpolant at time t — a
+    # function of time only, smooth between switches (a piecewise-linear interpolation of
+    # u on a grid would put a kink at every grid point and cost the integrator ~5× the steps)
+    robot = task.robot
+    model, data = robot.model, robot.data
+    sol_y = result.raw.sol
+    q_full = np.zeros(robot.nq)
+    arm_ix = np.ix_(robot.arm_v, robot.arm_v)
+    bounds = task.actuators
+
+    def control(t: float) -> np.ndarray:
+        y = sol_y(t)
+        q_full[robot.base_q] = dyn.base_motion(t)[0]
+        q_full[robot.arm_q] = y[:m]
+        M = pin.crba(model, data, q_full)[arm_ix]
+        M = np.triu(M) + np.triu(M, 1).T
+        u = -problem._Rinv @ np.linalg.solve(M, y[3 * m :])
+        v = y[m : 2 * m]
+        return np.clip(u, bounds.lower(v), bounds.upper(v))
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        k = min(max(int(np.searchsorted(nodes, t)), 1), nodes.size - 1)
-        w = (t - nodes[k - 1]) / (nodes[k] - nodes[k - 1])
-        return dyn.f(t, x, (1.0 - w) * u_nodes[:, k - 1] + w * u_nodes[:, k])
+        return dyn.f(t, x, control(t))
 
     sol = solve_ivp(
         rhs,
