@@ -224,20 +224,14 @@ def test_paper_costate_rates_are_partial_derivative_at_fixed_u(problems, name) -
         assert rel_err(rhs[2 * m :], -grad) <= REL_TOL_H, pattern
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="with a non-diagonal R the componentwise clip of Eq. 32 is not the minimiser of H "
-    "over the box, ∂H/∂u ≠ 0 on the free joints when another is saturated, and the costate "
-    "equation is no longer the total derivative of H(x, u*(x, p), p) that pmp.py documents",
-)
-def test_costate_rates_with_non_diagonal_r(problems) -> None:
-    prob = problems["wheeled-2link"].with_options(R=[[1e-5, 4e-6], [4e-6, 1e-5]])
-    m = prob.m
-    rng = np.random.default_rng(1)
-    t, y = make_state(prob, rng, "+0")
-    rhs = prob.rhs(np.array([t]), y[:, None])[:, 0]
-    grad = fd_hamiltonian_gradient(prob, t, y, fixed_u=False)
-    assert rel_err(rhs[2 * m :], -grad) <= REL_TOL_H
+def test_non_diagonal_r_with_bounds_is_refused(problems) -> None:
+    """With a non-diagonal R the componentwise clip of Eq. 32 is not the minimiser of H over
+    the box of bounds, so the costate equation documented in pmp.py would not hold: refused."""
+    with pytest.raises(InvalidValueError, match="R"):
+        problems["wheeled-2link"].with_options(R=[[1e-5, 4e-6], [4e-6, 1e-5]])
+    # without bounds the unconstrained law −R⁻¹Zᵀψ₂ is exact for any SPD R
+    free = problems["wheeled-2link"].with_options(bounds=None, R=[[1e-5, 4e-6], [4e-6, 1e-5]])
+    assert free.bounds is None
 
 
 def test_bound_sensitivity_term_is_active_only_on_sloped_saturated_bounds(problems) -> None:
@@ -515,6 +509,9 @@ def test_bounds_for_the_wrong_number_of_joints(problems) -> None:
 
 
 def test_scalar_and_matrix_weights_are_accepted(problems) -> None:
-    prob = problems["wheeled-2link"].with_options(W1=0.5, R=[[2e-5, 1e-6], [1e-6, 1e-5]])
+    prob = problems["wheeled-2link"].with_options(W1=0.5, R=[[2e-5, 0.0], [0.0, 1e-5]])
     np.testing.assert_array_equal(prob.W1, 0.5 * np.eye(2))
     assert prob.scale == pytest.approx(1.5e-5)
+    # a full (non-diagonal) R matrix is accepted when the torques are unbounded
+    free = problems["wheeled-2link"].with_options(bounds=None, R=[[2e-5, 1e-6], [1e-6, 1e-5]])
+    assert free.R[0, 1] == pytest.approx(1e-6)

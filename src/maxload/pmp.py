@@ -121,6 +121,12 @@ class PMPProblem:
         self.W1 = _weight("W1", W1, m, positive=False)
         self.W2 = _weight("W2", W2, m, positive=False)
         self.R = _weight("R", R, m, positive=True)
+        if bounds is not None and np.any(self.R != np.diag(np.diag(self.R))):
+            # Eq. 32 clips each torque on its own; that is the minimiser of H over the box
+            # of bounds only when R is diagonal.
+            raise InvalidValueError(
+                "R", self.R.tolist(), "a diagonal matrix when torques are bounded"
+            )
         self.scale = float(np.mean(np.diag(self.R)))
         self._W1 = self.W1 / self.scale
         self._W2 = self.W2 / self.scale
