@@ -80,12 +80,23 @@ def solve_stats(task, payload, repeats, **kw) -> dict:
     }
 
 
-def search_stats(task, repeats) -> dict:
-    t, r = median_time(lambda: maxload.max_payload(task), repeats)
+#: The searches compared (issue 7's plain/robust, issue 5's fewer probes): label, options.
+SEARCH_VARIANTS = (
+    ("plain Fig. 1", {"robust": False}),
+    ("robust Fig. 1 (default)", {}),
+    ("robust, direct bracketing", {"bracketing": "direct"}),
+)
+
+
+def search_stats(task, repeats, **options) -> dict:
+    t, r = median_time(lambda: maxload.max_payload(task, **options), repeats)
     return {
         "time": t,
         "payload": r.payload,
+        "bracket": r.bracket,
         "probes": r.probes,
+        "retries": r.retries,
+        "direct": r.direct_payload,
         "newton": sum(p.iterations for p in r.history),
     }
 
@@ -190,11 +201,19 @@ def main(argv: list[str] | None = None) -> int:
     warm = solve_tpbvp(case1, 10.0)
     rows["case1 warm solve 10 -> 10.5 kg"] = solve_stats(case1, 10.5, rep, guess=warm)
 
-    searches = {}
+    searches = {}  # (task label, variant) -> stats
     if not args.quick:
-        searches["wheeled-2link"] = search_stats(case1, rep)
-        searches["wheeled-2link, closed-form model"] = search_stats(closed, rep)
-        searches["puma-track"] = search_stats(maxload.load_task("puma-track"), max(1, rep // 2))
+        strong = maxload.load_task("wheeled-3link-strong")
+        for label, options in SEARCH_VARIANTS:
+            searches["wheeled-2link", label] = search_stats(case1, rep, **options)
+            searches["wheeled-2link, closed-form model", label] = search_stats(
+                closed, rep, **options
+            )
+            searches["puma-track", label] = search_stats(
+                maxload.load_task("puma-track"), max(1, rep // 2), **options
+            )
+            # the strong arm's robust search takes ~1 min: one run
+            searches["wheeled-3link-strong", label] = search_stats(strong, 1, **options)
 
     direct = {}
     if not args.quick:
@@ -252,20 +271,42 @@ def main(argv: list[str] | None = None) -> int:
     if searches:
         lines += [
             "",
-            "## Searches",
+            "## Searches: plain Fig. 1, robust, direct bracketing",
             "",
-            "| task | time | payload | probes | Newton iterations |",
-            "|---|---|---|---|---|",
+            f"Medians of {rep} runs ({max(1, rep // 2)} for puma-track, 1 for "
+            "wheeled-3link-strong). *Plain*: the first solver failure counts. *Robust* "
+            "(the default of `max_payload`): retries before a failure counts, `infeasible` only "
+            "with a proof (the direct NLP's maximum, solved once when first needed, or a static "
+            'shortfall). *Direct bracketing* (`bracketing="direct"`): the direct maximum first, '
+            "then one probe on Fig. 1's final payload grid just below it, from the direct "
+            "solution; the grid point above is infeasible by proof. The ratio column is the time "
+            "against the plain search of the same task in the same run.",
+            "",
+            "| task | search | time | ratio to plain | payload | bracket [kg] | probes | retries "
+            "| Newton iterations | direct limit |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
-        for k, r in searches.items():
+        for (k, label), r in searches.items():
+            plain = searches[k, SEARCH_VARIANTS[0][0]]["time"]
+            lo, hi = r["bracket"]
+            direct_cell = "—" if r["direct"] is None else f"{r['direct']:.4g} kg"
             lines.append(
-                f"| {k} | {r['time']:.2f} s | {r['payload']:.4g} kg | {r['probes']} | "
-                f"{r['newton']} |"
+                f"| {k} | {label} | {r['time']:.2f} s | {r['time'] / plain:.2f} | "
+                f"{r['payload']:.4g} kg | [{lo:.4g}, {hi:.4g}) | {r['probes']} | "
+                f"{r['retries']} | {r['newton']} | {direct_cell} |"
             )
-        ratio = (
-            searches["wheeled-2link"]["time"] / searches["wheeled-2link, closed-form model"]["time"]
-        )
-        lines += ["", f"Pinocchio-backed Case 1 search / closed-form search: **{ratio:.2f}**."]
+        lines += [
+            "",
+            "Pinocchio-backed Case 1 search / the same search on the closed-form model "
+            "(the direct method, where a search uses it, runs on Pinocchio in both):",
+            "",
+        ]
+        for label, _ in SEARCH_VARIANTS:
+            ratio = (
+                searches["wheeled-2link", label]["time"]
+                / searches["wheeled-2link, closed-form model", label]["time"]
+            )
+            lines.append(f"- {label}: **{ratio:.2f}**")
     if direct:
         lines += [
             "",
@@ -321,17 +362,20 @@ def main(argv: list[str] | None = None) -> int:
         ),
     ]
     if searches:
-        st = searches["wheeled-2link"]["time"]
-        rt = st / searches["wheeled-2link, closed-form model"]["time"]
-        tgt.insert(1, ("full Case 1 search ≤ 2 s", f"{st:.2f} s", st <= 2.0))
-        tgt.insert(
-            2,
-            (
-                "Case 1 search no slower than the closed-form baseline (ratio ≤ 1.0)",
-                f"ratio {rt:.2f}",
-                rt <= 1.0,
-            ),
-        )
+        at = 1
+        for label, _ in SEARCH_VARIANTS:
+            st = searches["wheeled-2link", label]["time"]
+            rt = st / searches["wheeled-2link, closed-form model", label]["time"]
+            tgt.insert(at, (f"full Case 1 search ≤ 2 s ({label})", f"{st:.2f} s", st <= 2.0))
+            tgt.insert(
+                at + 1,
+                (
+                    f"Case 1 search no slower than the closed-form baseline ({label})",
+                    f"ratio {rt:.2f}",
+                    rt <= 1.0,
+                ),
+            )
+            at += 2
     lines += ["", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {'yes' if c else 'no'} |" for a, b, c in tgt]
     lines += ["", *OPTIMISATION_LOG]

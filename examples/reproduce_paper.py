@@ -165,6 +165,30 @@ def direct_section(runs: dict) -> list[str]:
     return lines
 
 
+def robust_section() -> list[str]:
+    """Plain Fig. 1 rule against the robust, certified search (issue 7)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from robust_vs_plain import DEFAULT_TASKS, comparison
+
+    return [
+        "## Plain Fig. 1 rule against the robust search",
+        "",
+        "Written by `examples/robust_vs_plain.py` (also runnable alone). The plain rule "
+        "takes the first solver failure as the limit; the robust search retries a failed "
+        "probe (smoothed saturation, finer mesh, R continuation, a guess from the direct "
+        "solution), calls a probe `infeasible` only with a proof (the direct NLP's maximum, "
+        "or a static torque shortfall), and certifies the result against the direct "
+        "method, resuming upward when the direct limit is more than 2 % higher. "
+        "`wheeled-3link-strong` is our own task, built so that the plain rule stops early: "
+        "a three-link arm whose motors are strong for its links, on the Case 1 base.",
+        "",
+        *comparison(list(DEFAULT_TASKS)),
+        "",
+    ]
+
+
 def case_rows(name: str, task, run: dict) -> list[str]:
     res = run["result"]
     paper, paper_time = PAPER.get(name, ("—", "—"))
@@ -239,6 +263,7 @@ def main(argv: list[str] | None = None) -> int:
             "",
         ]
         lines += direct_section(runs)
+        lines += robust_section()
         c1 = runs["wheeled-2link"]["result"]
         p2 = runs["puma-track"]["result"]
         p5 = runs["puma-track-w005"]["result"]

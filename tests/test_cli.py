@@ -146,6 +146,24 @@ def test_resume_gives_the_uninterrupted_result(tmp_path, solved):
     no_temp_files(out)
 
 
+def test_solve_is_certified_by_default_and_plain_on_request(solved):
+    """The CLI certifies with the direct method unless told not to (issue 7)."""
+    s = summary(solved)["search"]
+    assert s["rule"] == "robust" and s["certified"] is True and s["gap_cause"] is None
+    assert s["direct_payload"] == pytest.approx(SINGLE_LINK_PAYLOAD, rel=DIRECT_RTOL)
+    assert abs(s["gap_relative"]) <= 0.02 and "certified" in s["gap_message"]
+    assert sum(s["outcomes"].values()) == len(summary(solved)["probes"])
+    table = ok(run("solve", TASK)).stdout
+    assert re.search(r"^direct limit\s+[\d.]+ kg .*certified", table, re.M)
+    assert re.search(r"^probes\s+\d+ .*robust, \d+ retries$", table, re.M)
+    plain = json.loads(ok(run("solve", TASK, "--plain", "--json")).stdout)
+    assert plain["search"]["rule"] == "plain" and plain["search"]["retries"] == 0
+    assert plain["search"]["direct_payload"] is None and plain["search"]["certified"] is None
+    assert plain["payload"] == summary(solved)["payload"]  # nothing to overturn here
+    quick = json.loads(ok(run("solve", TASK, "--no-certify", "--json")).stdout)
+    assert quick["search"]["rule"] == "robust" and quick["search"]["certified"] is None
+
+
 def test_tpbvp_and_plot(tmp_path):
     out = tmp_path / "t"
     proc = ok(run("tpbvp", TASK, "--payload", "0.5", "--out", str(out)))

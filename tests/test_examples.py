@@ -29,3 +29,30 @@ def test_reproduce_paper_quick(tmp_path: Path) -> None:
     assert "single rigid link" in text and "closed form" in text
     # the table rows carry our numbers next to the closed forms
     assert "1.2582 kg" in text and "0.9153 s" in text
+
+
+def test_robust_vs_plain_on_the_single_link(tmp_path: Path) -> None:
+    out = tmp_path / "cmp.md"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "examples" / "robust_vs_plain.py"),
+            "--tasks",
+            "single-link",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in out.read_text().splitlines() if line.startswith("| `single-link`")]
+    assert [r.split("|")[2].strip() for r in rows] == [
+        "plain Fig. 1",
+        "robust, certified",
+        "robust, direct bracketing, certified",
+    ]
+    # every search verified, and the direct limit (closed form 1.2582 kg) in each row
+    assert all(r.rstrip(" |").endswith("yes") and "1.25" in r for r in rows)

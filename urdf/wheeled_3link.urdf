@@ -10,8 +10,8 @@
   base joints and base body as Case 1 (m_b = 20 kg, I_b = 1.4833 kg m^2, centre
   of mass L0 = 0.4 m behind the mount point F), then three revolute joints
   about z.  Links: uniform rods, L = 0.4 m, centre of mass 0.2 m, tensors
-  about the centre of mass (m L^2 / 12): link 1 m = 2 kg, I = 0.02667 kg m^2;
-  link 2 m = 1.5 kg, I = 0.02 kg m^2; link 3 m = 1 kg, I = 0.01333 kg m^2.
+  about the centre of mass (m L^2 / 12): link 1 m = 4 kg, I = 0.05333 kg m^2;
+  link 2 m = 3 kg, I = 0.04 kg m^2; link 3 m = 2 kg, I = 0.02667 kg m^2.
   Frame `tool` at the tip of link 3.
 -->
 <robot name="wheeled_3link">
@@ -82,8 +82,8 @@
   <link name="link1">
     <inertial>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
-      <mass value="2.0"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0.026667" iyz="0" izz="0.026667"/>
+      <mass value="4.0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0.0533333" iyz="0" izz="0.0533333"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.02" rpy="0 0 0"/>
@@ -107,8 +107,8 @@
   <link name="link2">
     <inertial>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
-      <mass value="1.5"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/>
+      <mass value="3.0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.04"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.04" rpy="0 0 0"/>
@@ -132,8 +132,8 @@
   <link name="link3">
     <inertial>
       <origin xyz="0.2 0 0" rpy="0 0 0"/>
-      <mass value="1.0"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0.013333" iyz="0" izz="0.013333"/>
+      <mass value="2.0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0.0266667" iyz="0" izz="0.0266667"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.06" rpy="0 0 0"/>

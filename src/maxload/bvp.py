@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from maxload.errors import InvalidValueError
 from maxload.pmp import PMPProblem
 from maxload.redundancy import quintic
 
@@ -52,6 +53,21 @@ MAX_NODES = 1_000
 INITIAL_NODES = 41
 #: Factors by which R is raised at the start of a continuation.
 R_CONTINUATION = (1e4, 1e3, 1e2, 1e1, 1.0)
+#: Ways to solve one TPBVP (see :func:`solve_problem`); the robust search (issue 7) retries
+#: a failed warm start with the others, in this order.
+STRATEGIES = ("warm start", "smoothed saturation", "fine mesh", "R continuation", "direct guess")
+#: Smoothed-saturation continuation: sharpness × mean stall torque at each stage [1].
+SHARPNESS_STEPS = (10.0, 100.0, 1e3, 1e4)
+#: Fine-mesh strategy: sub-intervals per interval of the guess [1] ...
+FINE_MESH_SPLIT = 2
+#: ... merged with a uniform mesh of this many nodes [1] ...
+FINE_MESH_NODES = 201
+#: ... and this factor on the largest mesh solve_bvp may build [1].
+FINE_MAX_NODES_FACTOR = 3
+#: Shortest mesh interval of a refined guess, relative to the time span [1].
+MIN_INTERVAL = 1e-9
+#: Wall-time limit of one solve_bvp call [s]: past it the call stops with status 5.
+SOLVE_TIME_LIMIT = 60.0
 
 
 @dataclass
@@ -64,7 +80,8 @@ class TPBVPResult:
         solve_bvp converged and the Eq. 33 error is ≤ ε.
     status : int
         solve_bvp's status (0 converged, 1 too many nodes, 2 singular
-        Jacobian, 3 tolerance not met), or 4 when it converged but Eq. 33 fails.
+        Jacobian, 3 tolerance not met), 4 when it converged but Eq. 33 fails,
+        or 5 when the call was stopped by :data:`SOLVE_TIME_LIMIT`.
     message : str
     payload : float [kg]
     final_time : float [s]
@@ -95,7 +112,8 @@ class TPBVPResult:
         Right-hand-side and Jacobian evaluations (over all attempts).
     solve_time : float [s]
     attempts : list of dict
-        Each solve_bvp call: stage, R factor, status, nodes, iterations, time.
+        Each solve_bvp call: strategy, stage, R factor, sharpness, status,
+        success, nodes, iterations, time [s].
     raw : scipy result of the last call
     """
 
@@ -188,6 +206,28 @@ def final_state_error(problem: PMPProblem, yb: np.ndarray, Wp, Wv) -> float:
     return float(0.5 * dq @ Wp @ dq + 0.5 * dv @ Wv @ dv)
 
 
+class _TimeLimit(Exception):
+    """Raised from the right-hand side when a solve_bvp call exceeds its time limit."""
+
+
+@dataclass
+class _Stopped:
+    """What :func:`_run` returns for a solve_bvp call stopped by its time limit."""
+
+    x: np.ndarray
+    y: np.ndarray
+    status: int = 5
+    message: str = "The wall-time limit of the solve_bvp call was exceeded."
+    niter: int = 0
+    rms_residuals: np.ndarray | None = None
+    success: bool = False
+
+    def sol(self, t):
+        t = np.asarray(t, dtype=float)
+        out = np.vstack([np.interp(t.ravel(), self.x, row) for row in self.y])
+        return out.reshape((self.y.shape[0], *t.shape))
+
+
 def _run(
     problem: PMPProblem,
     t: np.ndarray,
@@ -195,20 +235,33 @@ def _run(
     tol: float,
     max_nodes: int,
     analytic_jacobian: bool = True,
+    time_limit: float = SOLVE_TIME_LIMIT,
 ):
+    """One solve_bvp call; stopped with status 5 after ``time_limit`` [s]."""
+    deadline = time.perf_counter() + time_limit
+
+    def fun(tt, yy):
+        if time.perf_counter() > deadline:
+            raise _TimeLimit
+        return problem.rhs(tt, yy)
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return solve_bvp(
-            problem.rhs,
-            problem.bc,
-            t,
-            y,
-            fun_jac=problem.jac if analytic_jacobian else None,
-            bc_jac=problem.bc_jac,
-            tol=tol,
-            bc_tol=BC_TOLERANCE,
-            max_nodes=max_nodes,
-        )
+        try:
+            return solve_bvp(
+                fun,
+                problem.bc,
+                t,
+                y,
+                fun_jac=problem.jac if analytic_jacobian else None,
+                bc_jac=problem.bc_jac,
+                tol=tol,
+                bc_tol=BC_TOLERANCE,
+                max_nodes=max_nodes,
+            )
+        except _TimeLimit:
+            log.info("solve_bvp stopped after %.3g s (time limit)", time_limit)
+            return _Stopped(np.asarray(t, dtype=float), np.asarray(y, dtype=float))
 
 
 def coarsen_guess(raw, nodes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -241,6 +294,51 @@ def rescale_guess(
     return t * c, y
 
 
+def refine_guess(
+    guess: tuple[np.ndarray, np.ndarray], split: int = FINE_MESH_SPLIT, nodes: int = FINE_MESH_NODES
+) -> tuple[np.ndarray, np.ndarray]:
+    """A finer initial mesh: every interval of ``guess`` split in ``split``, plus a uniform mesh.
+
+    Parameters
+    ----------
+    guess
+        ``(t, y)``: mesh (N,) [s] and values (n, N).
+    split
+        Sub-intervals per interval of the guess [1].
+    nodes
+        Nodes of the uniform mesh merged in [1].
+
+    Returns
+    -------
+    t : (N',) [s], y : (n, N')
+        ``y`` linearly interpolated on the finer mesh.
+    """
+    t, y = guess
+    sub = np.linspace(0.0, 1.0, split + 1)[:-1]
+    fine = (t[:-1, None] + np.diff(t)[:, None] * sub).ravel()
+    fine = np.union1d(fine, np.linspace(t[0], t[-1], nodes)[1:-1])
+    # drop nodes closer than a tiny fraction of the span to their left neighbour (uniform
+    # nodes that coincide with guess nodes up to rounding): solve_bvp's residuals on an
+    # interval of length ~1e-16 are NaN, and it then refines four nodes at a time
+    keep = np.diff(fine, prepend=-np.inf) > MIN_INTERVAL * (t[-1] - t[0])
+    fine = np.append(fine[keep], t[-1])
+    if fine[-1] - fine[-2] <= MIN_INTERVAL * (t[-1] - t[0]):
+        fine = np.delete(fine, -2)
+    return fine, np.vstack([np.interp(fine, t, row) for row in y])
+
+
+def sharpness_steps(problem: PMPProblem) -> list[float]:
+    """The sharpness values [1/(N·m)] of the smoothed-saturation continuation.
+
+    :data:`SHARPNESS_STEPS` divided by the mean stall torque: the smooth clip
+    of :func:`maxload.pmp.smooth_clip` rounds each bound over a torque band of
+    about 1/sharpness, i.e. over 10 %, 1 %, 0.1 % and 0.01 % of the stall
+    torque; the continuation ends with the exact clip of Eq. 32.
+    """
+    k1 = float(np.mean(problem.bounds.k1))
+    return [c / k1 for c in SHARPNESS_STEPS]
+
+
 def solve_problem(
     problem: PMPProblem,
     guess: tuple[np.ndarray, np.ndarray] | None = None,
@@ -250,21 +348,61 @@ def solve_problem(
     continuation: bool = True,
     analytic_jacobian: bool = True,
     accept: Callable[[object], bool] | None = None,
+    strategy: str = "warm start",
+    time_limit: float = SOLVE_TIME_LIMIT,
 ) -> tuple[object, list[dict]]:
-    """Run solve_bvp on a PMP problem with warm start and R-continuation.
+    """Run solve_bvp on a PMP problem with one of the :data:`STRATEGIES`.
 
-    Returns the last scipy result and the list of attempts.
+    Parameters
+    ----------
+    problem
+        The PMP problem (exact saturation, the task's R).
+    guess
+        ``(t, y)`` in solver scaling; None: the quintic cold start.
+    tol, max_nodes
+        solve_bvp settings (``"fine mesh"`` multiplies ``max_nodes`` by
+        :data:`FINE_MAX_NODES_FACTOR`).
+    continuation
+        ``"warm start"`` only: fall back to R-continuation when the first
+        attempt fails.
+    accept
+        Extra acceptance test of a converged solve_bvp result (Eq. 33).
+    strategy
+        ``"warm start"`` (one solve from the guess; with ``continuation``, the
+        R-continuation after a failure), ``"smoothed saturation"`` (a smooth
+        clip, its sharpness raised through :func:`sharpness_steps` back to the
+        exact clip, each stage warm-started from the last), ``"fine mesh"``
+        (the guess on :func:`refine_guess`'s mesh, more nodes allowed), ``"R
+        continuation"`` (R × :data:`R_CONTINUATION` down to the task's R, from
+        the guess) or ``"direct guess"`` (one solve from the guess, which the
+        caller built from a direct solution, then the R-continuation from it).
+    time_limit
+        Wall-time limit of each solve_bvp call [s]; a call past it stops with
+        status 5 (solve_bvp has no limit of its own, and a Newton iteration that
+        makes no progress can refine the mesh a few nodes at a time for minutes).
+
+    Returns
+    -------
+    res
+        The scipy result of the last solve_bvp call (on ``problem`` itself).
+    attempts : list of dict
+        Each solve_bvp call: strategy, stage, R factor, sharpness, status,
+        success, nodes, iterations, time [s].
     """
+    if strategy not in STRATEGIES:
+        raise InvalidValueError("strategy", strategy, f"one of {list(STRATEGIES)}")
     attempts: list[dict] = []
 
-    def attempt(prob: PMPProblem, t, y, stage: str, factor: float):
+    def attempt(prob: PMPProblem, t, y, stage: str, factor: float = 1.0, nodes: int = max_nodes):
         t0 = time.perf_counter()
-        res = _run(prob, t, y, tol, max_nodes, analytic_jacobian)
+        res = _run(prob, t, y, tol, nodes, analytic_jacobian, time_limit)
         ok = res.status == 0 and (accept is None or accept(res))
         attempts.append(
             {
+                "strategy": strategy,
                 "stage": stage,
                 "R_factor": factor,
+                "sharpness": prob.sharpness,
                 "status": int(res.status),
                 "success": bool(ok),
                 "nodes": int(res.x.size),
@@ -273,39 +411,97 @@ def solve_problem(
             }
         )
         log.debug(
-            "solve_bvp %s (R x %g): status %d, %d nodes", stage, factor, res.status, res.x.size
+            "solve_bvp %s/%s (R x %g, sharpness %s): status %d, %d nodes",
+            strategy,
+            stage,
+            factor,
+            prob.sharpness,
+            res.status,
+            res.x.size,
         )
         return res, ok
+
+    def r_continuation(t, y):
+        res = None
+        for factor in R_CONTINUATION:
+            # costates are scaled by mean(diag R) (see maxload.pmp), so a stage's
+            # solution is a good guess for the next, smaller R
+            prob = problem if factor == 1.0 else problem.with_options(R=problem.R * factor)
+            res, ok = attempt(prob, t, y, "continuation", factor)
+            if ok:
+                t, y = res.x, res.y
+        return res
 
     cold = guess is None
     if cold:
         guess = initial_guess(problem)
-    res, ok = attempt(problem, guess[0], guess[1], "cold start" if cold else "warm start", 1.0)
-    if ok or not continuation:
-        return res, attempts
     t, y = guess
-    for factor in R_CONTINUATION:
-        # costates are scaled by mean(diag R) (see maxload.pmp), so a stage's
-        # solution is a good guess for the next, smaller R
-        prob = problem if factor == 1.0 else problem.with_options(R=problem.R * factor)
-        res, ok = attempt(prob, t, y, "continuation", factor)
-        if ok:
-            t, y = res.x, res.y
-    return res, attempts
-    if guess is None:
-        guess = initial_guess(problem)
-    elif not continuation:  # pragma: no cover
+    if strategy == "R continuation":
+        return r_continuation(t, y), attempts
+    if strategy == "fine mesh":
+        t, y = refine_guess((t, y))
+        res, _ok = attempt(problem, t, y, "fine mesh", nodes=max_nodes * FINE_MAX_NODES_FACTOR)
         return res, attempts
-    t, y = guess
-    res = None
-    for factor in R_CONTINUATION:
-        # costates are scaled by mean(diag R) (see maxload.pmp), so a stage's
-        # solution is a good guess for the next, smaller R
-        prob = problem if factor == 1.0 else problem.with_options(R=problem.R * factor)
-        res, ok = attempt(prob, t, y, "continuation", factor)
-        if ok:
+    if strategy == "smoothed saturation" and problem.bounds is not None:
+        for k in sharpness_steps(problem):
+            res, ok = attempt(problem.with_options(sharpness=k), t, y, "smoothed")
+            if not ok:
+                return res, attempts
             t, y = res.x, res.y
-    return res, attempts
+        res, _ok = attempt(problem, t, y, "exact clip")
+        return res, attempts
+    stage = {"direct guess": "direct guess"}.get(strategy, "cold start" if cold else "warm start")
+    res, ok = attempt(problem, t, y, stage)
+    if ok or not (continuation or strategy == "direct guess"):
+        return res, attempts
+    return r_continuation(t, y), attempts
+
+
+def guess_from_direct(problem: PMPProblem, direct, nodes: int = INITIAL_NODES):
+    """A TPBVP guess ``(t, y)`` (solver scaling) from a direct solution (issue 7).
+
+    States: the direct solution's cubic Hermite interpolant
+    (:meth:`maxload.direct.DirectResult.state`).  Costates, from the control
+    law and the costate equation along that motion:
+
+    * ψ₂ so that Eq. 31's unconstrained torque equals the direct torque,
+      −R⁻¹ Zᵀ ψ₂ = u, i.e. ψ₂ = −Z⁻ᵀ R u (on saturated arcs the torque then
+      sits exactly on its bound);
+    * ψ₁ from ψ̇₂ = −∂H/∂v (Eq. 30), which is linear in ψ₁: ψ₁ = −ψ̇₂ −
+      ∂H/∂v|_{ψ₁=0}, with ψ̇₂ by finite differences on the mesh.
+
+    Parameters
+    ----------
+    problem
+        The PMP problem at the payload to solve (its weights and scaling).
+    direct : maxload.direct.DirectResult
+        A direct solution (at that payload or near it).
+    nodes
+        Uniform mesh nodes of the guess [1].  Coarse is better: ψ̇₂ by finite
+        differences on a fine mesh amplifies the kinks of the direct torque, and
+        solve_bvp then refines far more (Case 1 at 23.875 kg: 41 nodes → 0.42 s,
+        225 nodes; 164 nodes → 1.45 s, 936 nodes).
+
+    Returns
+    -------
+    t : (nodes,) [s], y : (4m, nodes)
+    """
+    m = problem.m
+    t = np.linspace(0.0, problem.final_time, nodes)
+    tt = np.clip(t * direct.final_time / problem.final_time, 0.0, direct.final_time)
+    x = direct.state(tt)
+    q, v = x[:m], x[m:] * direct.final_time / problem.final_time
+    u = direct.torque(tt)
+    ev = problem.dynamics.evaluate(t, q, v, u, derivatives=False)
+    R = problem.R / problem.scale
+    p2 = -np.linalg.solve(np.transpose(ev.Z, (0, 2, 1)), (R @ u).T[:, :, None])[:, :, 0].T
+    y = np.vstack([q, v, np.zeros((m, nodes)), p2])
+    dp2_at_zero_p1 = problem.rhs(t, y)[3 * m :]
+    y[2 * m : 3 * m] = dp2_at_zero_p1 - np.gradient(p2, t, axis=1)
+    # the boundary states exactly (the direct solution meets them to its tolerance)
+    y[: 2 * m, 0] = problem.x0
+    y[: 2 * m, -1] = problem.xf
+    return t, y
 
 
 def solve_tpbvp(
@@ -319,6 +515,7 @@ def solve_tpbvp(
     continuation: bool = True,
     analytic_jacobian: bool = True,
     bounds: bool = True,
+    strategy: str = "warm start",
 ) -> TPBVPResult:
     """Solve the maximum-payload TPBVP of §4.1 for one payload.
 
@@ -329,7 +526,9 @@ def solve_tpbvp(
     payload
         Payload [kg].
     guess
-        Warm start: a previous result or a ``(t, y)`` pair in solver scaling.
+        Warm start: a previous result, a ``(t, y)`` pair in solver scaling, or a
+        :class:`maxload.direct.DirectResult` (turned into a guess by
+        :func:`guess_from_direct`).
     final_time
         Override the task's t_f [s] (the base motion is re-timed).
     tol, max_nodes
@@ -341,6 +540,10 @@ def solve_tpbvp(
     bounds
         Apply the torque bounds (False: the unconstrained problem, used to
         diagnose which actuator runs out).
+    strategy
+        One of :data:`STRATEGIES` (see :func:`solve_problem`).  With
+        ``"fine mesh"`` a previous result's full mesh is refined (not coarsened
+        to ``warm_nodes``).
 
     Returns
     -------
@@ -351,11 +554,18 @@ def solve_tpbvp(
     problem = task.problem(payload, final_time=final_time, bounds=bounds)
     tol = task.solver.tol if tol is None else tol
     max_nodes = task.solver.max_nodes if max_nodes is None else max_nodes
+    from maxload.direct import DirectResult  # here: maxload.direct imports this module
+
     g = None
     if isinstance(guess, TPBVPResult):
-        g = coarsen_guess(guess.raw, task.solver.warm_nodes)
+        if strategy == "fine mesh":
+            g = guess.raw.x, guess.raw.y
+        else:
+            g = coarsen_guess(guess.raw, task.solver.warm_nodes)
         if abs(g[0][-1] - problem.final_time) > 1e-12:
             g = rescale_guess(g, problem.final_time)
+    elif isinstance(guess, DirectResult):
+        g = guess_from_direct(problem, guess)
     elif guess is not None:
         g = guess
     eps = task.accuracy.epsilon
@@ -371,11 +581,13 @@ def solve_tpbvp(
         continuation=continuation,
         analytic_jacobian=analytic_jacobian,
         accept=accept,
+        strategy=strategy,
     )
     out = package_result(task, problem, res, attempts, payload, time.perf_counter() - t_start)
     log.info(
-        "TPBVP m_p = %.4g kg: %s (%d nodes, %d attempts, %.3f s)",
+        "TPBVP m_p = %.4g kg, %s: %s (%d nodes, %d attempts, %.3f s)",
         payload,
+        strategy,
         "converged" if out.success else out.message,
         out.nodes,
         len(attempts),

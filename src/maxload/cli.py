@@ -430,9 +430,15 @@ def _run_search(
             [PROG, args.verb, args.task, "--out", str(out), "--resume", *_method_args(args)]
             if args.verb == "solve"
             else [PROG, "demo", args.task, "--out", str(out), "--resume"]
-        )
+        ) + "".join(f" {a}" for a in _rule_args(args))
     try:
-        res = max_payload(task, callback=callback, history=history)
+        res = max_payload(
+            task,
+            callback=callback,
+            history=history,
+            robust=not args.plain,
+            certify=args.certify and not args.plain,
+        )
     except KeyboardInterrupt:
         progress.close()
         return _interrupted(args, task, out, state, "max-payload", resume_hint, started), None, None
@@ -460,6 +466,13 @@ def _run_search(
         _write_plots(res.solution, task, out)
     code = EXIT_OK if res.success else EXIT_INFEASIBLE
     return code, res, summary
+
+
+def _rule_args(args: argparse.Namespace) -> list[str]:
+    """The ``--plain`` / ``--no-certify`` options of a search command line."""
+    if getattr(args, "plain", False):
+        return ["--plain"]
+    return [] if getattr(args, "certify", True) else ["--no-certify"]
 
 
 def _method_args(args: argparse.Namespace) -> list[str]:
@@ -903,7 +916,13 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
 
 
-def sweep_point(task_spec: str, final_time: float, out_dir: str | None) -> dict:
+def sweep_point(
+    task_spec: str,
+    final_time: float,
+    out_dir: str | None,
+    robust: bool = True,
+    certify: bool = True,
+) -> dict:
     """Maximum payload at one final time [s]: a worker of ``maxload sweep``.
 
     Loads the task itself, re-times it with ``task.with_final_time``, runs
@@ -916,7 +935,8 @@ def sweep_point(task_spec: str, final_time: float, out_dir: str | None) -> dict:
     dict
         ``final_time`` [s], ``payload`` [kg] (None when infeasible),
         ``success``, ``status``, ``message``, ``probes``, ``time`` [s],
-        ``directory``, ``error``.
+        ``directory``, ``error``, ``retries``, ``direct_payload`` [kg] and
+        ``certified`` (see :class:`~maxload.search.PayloadResult`).
     """
     started = time.perf_counter()
     row: dict[str, Any] = {
@@ -929,6 +949,9 @@ def sweep_point(task_spec: str, final_time: float, out_dir: str | None) -> dict:
         "time": 0.0,
         "directory": None if out_dir is None else Path(out_dir).name,
         "error": None,
+        "retries": 0,
+        "direct_payload": None,
+        "certified": None,
     }
     try:
         from maxload.search import max_payload
@@ -938,7 +961,7 @@ def sweep_point(task_spec: str, final_time: float, out_dir: str | None) -> dict:
         if out_dir is not None:
             report.prepare_directory(out_dir, task, "max-payload")
             checkpoint = report.SearchCheckpoint(out_dir, task)
-        res = max_payload(task, callback=checkpoint)
+        res = max_payload(task, callback=checkpoint, robust=robust, certify=certify and robust)
         if out_dir is not None:
             report.write_result(out_dir, res, task)
         row.update(
@@ -947,6 +970,9 @@ def sweep_point(task_spec: str, final_time: float, out_dir: str | None) -> dict:
             status=int(res.status),
             message=res.message,
             probes=len(res.history),
+            retries=res.retries,
+            direct_payload=res.direct_payload,
+            certified=res.certified,
         )
     except Exception as exc:  # reported in the row, not raised across processes
         row["error"] = f"{type(exc).__name__}: {exc}"
@@ -973,6 +999,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         + ("s" if workers > 1 else "")
     )
     rows: list[dict] = []
+    rule = (not args.plain, args.certify and not args.plain)
 
     def done(row: dict) -> None:
         rows.append(row)
@@ -1005,9 +1032,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         if workers == 1:
             for tf in final_times:
-                done(sweep_point(spec, tf, target(tf)))
+                done(sweep_point(spec, tf, target(tf), *rule))
         else:
-            _sweep_parallel(spec, final_times, target, workers, done)
+            _sweep_parallel(spec, final_times, target, workers, done, rule)
     except KeyboardInterrupt:
         status = "interrupted"
     timings = {"total": time.perf_counter() - started}
@@ -1030,9 +1057,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _say(report.dumps(summary).rstrip())
     else:
         table = report.format_table(
-            ["t_f [s]", "m_p [kg]", "probes", "time [s]", "result"],
+            ["t_f [s]", "m_p [kg]", "direct [kg]", "probes", "time [s]", "result"],
             [
-                [r["final_time"], r["payload"], r["probes"], r["time"], r["message"]]
+                [
+                    r["final_time"],
+                    r["payload"],
+                    r.get("direct_payload"),
+                    r["probes"],
+                    r["time"],
+                    r["message"],
+                ]
                 for r in summary["rows"]
             ],
         )
@@ -1059,7 +1093,12 @@ def _sweep_parallel(
     target: Callable[[float], str | None],
     workers: int,
     done: Callable[[dict], None],
+    rule: tuple[bool, bool] = (True, True),
 ) -> None:
+    """Run :func:`sweep_point` over the final times in a process pool.
+
+    ``rule`` is ``(robust, certify)`` of :func:`~maxload.search.max_payload`.
+    """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -1067,7 +1106,7 @@ def _sweep_parallel(
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
     futures: list = []
     try:
-        futures = [pool.submit(sweep_point, spec, tf, target(tf)) for tf in final_times]
+        futures = [pool.submit(sweep_point, spec, tf, target(tf), *rule) for tf in final_times]
         for fut in as_completed(futures):
             done(fut.result())
     except BaseException:
@@ -1152,14 +1191,42 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", default=False, help="show tracebacks")
     verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
 
-    def verb(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> _Parser:
-        p = verbs.add_parser(name, parents=[common], help=help_, description=help_)
+    search_rule = _Parser(add_help=False)
+    search_rule.add_argument(
+        "--plain",
+        action="store_true",
+        default=False,
+        help="the paper's Fig. 1 rule: the first solver failure counts (no retries, no "
+        "proofs of infeasibility, no certification)",
+    )
+    search_rule.add_argument(
+        "--no-certify",
+        dest="certify",
+        action="store_false",
+        default=True,
+        help="skip the certification by the direct method (by default its limit is "
+        "compared with the result and the search resumes when it is > 2 %% higher)",
+    )
+
+    def verb(
+        name: str,
+        func: Callable[[argparse.Namespace], int],
+        help_: str,
+        parents: Sequence[_Parser] = (),
+    ) -> _Parser:
+        p = verbs.add_parser(name, parents=[common, *parents], help=help_, description=help_)
         p.set_defaults(func=func)
         return p
 
     verb("cases", cmd_cases, "list the bundled tasks")
 
-    p = verb("solve", cmd_solve, "maximum-payload search (the paper's Fig. 1)")
+    p = verb(
+        "solve",
+        cmd_solve,
+        "maximum-payload search (the paper's Fig. 1, robust to solver failures, certified "
+        "by the direct method)",
+        [search_rule],
+    )
     p.add_argument("task", metavar="TASK")
     p.add_argument("--out", metavar="DIR", help="write the result directory (and checkpoints)")
     p.add_argument("--resume", action="store_true", help="continue the search saved in --out DIR")
@@ -1196,7 +1263,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR")
     p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
 
-    p = verb("sweep", cmd_sweep, "maximum payload for each final time (Table V)")
+    p = verb("sweep", cmd_sweep, "maximum payload for each final time (Table V)", [search_rule])
     p.add_argument("task", metavar="TASK")
     p.add_argument(
         "--final-times",
@@ -1225,7 +1292,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("result", metavar="RESULT")
     p.add_argument("-o", "--output", required=True, metavar="FILE")
 
-    p = verb("demo", cmd_demo, "solve Case 1 and write its figures and HTML playback")
+    p = verb(
+        "demo", cmd_demo, "solve Case 1 and write its figures and HTML playback", [search_rule]
+    )
     p.add_argument("task", metavar="TASK", nargs="?", default=DEMO_TASK)
     p.add_argument("--out", metavar="DIR", help="result directory (default: out/TASK)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted demo search")

@@ -534,6 +534,8 @@ def summarize(
             verification=None if result.verification is None else result.verification.to_dict(),
             diagnosis=None if diag is None else diag.to_dict(),
         )
+        if is_payload:
+            out["search"] = search_section(result)
         timings.setdefault("search", float(result.time))
         timings.setdefault("probes", float(sum(p.time for p in result.history)))
     else:
@@ -545,6 +547,33 @@ def summarize(
     )
     out.update(extra or {})
     return out
+
+
+def search_section(result: PayloadResult) -> dict:
+    """How a maximum-payload search went: its rule, retries, proofs and certification.
+
+    ``rule`` (``"robust"``/``"plain"``), ``retries`` (attempts after the first
+    over all probes), ``outcomes`` (probes per outcome), ``bracket_proved``
+    (the bracket's upper end is proved infeasible), and the certification by
+    the direct method: ``direct_payload`` [kg] (also when the robust search
+    solved the NLP only for proofs), ``certified`` (None when not asked),
+    ``gap`` [kg], ``gap_relative`` [1], ``gap_cause`` and ``gap_message``.
+    """
+    outcomes: dict[str, int] = {}
+    for p in result.history:
+        outcomes[p.outcome] = outcomes.get(p.outcome, 0) + 1
+    return {
+        "rule": result.rule,
+        "retries": int(result.retries),
+        "outcomes": outcomes,
+        "bracket_proved": bool(result.bracket_proved),
+        "direct_payload": _finite(result.direct_payload),
+        "certified": result.certified,
+        "gap": _finite(result.gap),
+        "gap_relative": _finite(result.gap_relative),
+        "gap_cause": result.gap_cause,
+        "gap_message": result.gap_message,
+    }
 
 
 def direct_section(
@@ -1321,11 +1350,14 @@ def probe_table(probes: Sequence[Probe] | Sequence[dict], unit: str = "kg") -> s
                 d.get("outcome", ""),
                 d.get("final_error"),
                 d.get("nodes"),
+                max(0, len(d.get("attempts") or []) - 1),
                 d.get("time"),
             ]
         )
     label = "m_p [kg]" if unit == "kg" else f"t_f [{unit}]"
-    return format_table(["#", label, "outcome", "Eq.33 error", "nodes", "time [s]"], rows)
+    return format_table(
+        ["#", label, "outcome", "Eq.33 error", "nodes", "retries", "time [s]"], rows
+    )
 
 
 def summary_table(summary: dict) -> str:
@@ -1345,9 +1377,21 @@ def summary_table(summary: dict) -> str:
         rows.append(
             ("bracket", f"{_cell(br[0])} {unit} feasible, {_cell(br[1])} {unit} infeasible")
         )
+    search = summary.get("search") or {}
+    if br and search.get("bracket_proved"):
+        rows[-1] = (rows[-1][0], rows[-1][1] + " (proved)")
     if summary.get("probes"):
         n = len(summary["probes"])
-        rows.append(("probes", f"{n} ({_cell(summary.get('timings', {}).get('probes'))} s)"))
+        text = f"{n} ({_cell(summary.get('timings', {}).get('probes'))} s)"
+        if search:
+            rule = "robust" if search.get("rule") == "robust" else "plain Fig. 1 rule"
+            text += f", {rule}, {search.get('retries', 0)} retries"
+        rows.append(("probes", text))
+    if search.get("direct_payload") is not None:
+        text = f"{_cell(search['direct_payload'])} kg (direct method, NLP maximum)"
+        if search.get("gap_message"):
+            text += f"; {search['gap_message']}"
+        rows.append(("direct limit", text))
     sol = summary.get("solution")
     if sol and summary.get("kind") == "direct":
         rows += _direct_rows(summary)
@@ -1445,6 +1489,7 @@ __all__ = [
     "probe_from_dict",
     "probe_table",
     "read_probes",
+    "search_section",
     "summarize",
     "summarize_direct",
     "summary_table",
