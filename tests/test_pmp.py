@@ -345,6 +345,27 @@ def test_jac_vectorised_over_nodes(problems) -> None:
         np.testing.assert_allclose(J[:, :, k], prob.jac(np.array([tk]), y[:, None])[:, :, 0])
 
 
+def test_jac_reuses_the_last_rhs_only_at_the_same_point() -> None:
+    """jac after rhs at the same (t, y) recalls that evaluation; the numbers are unchanged."""
+    rng = np.random.default_rng(46)
+    prob = load_task("wheeled-2link").problem(payload=3.0)
+    states = [make_state(prob, rng, p) for p in patterns(prob.m)]
+    t = np.array([s[0] for s in states])
+    Y = np.stack([s[1] for s in states], axis=1)
+    fresh = load_task("wheeled-2link").problem(payload=3.0).jac(t, Y)  # nothing to recall
+    f = prob.rhs(t, Y)
+    before = dict(prob.counters)
+    np.testing.assert_array_equal(prob.jac(t, Y), fresh)
+    np.testing.assert_array_equal(prob.rhs(t, Y), f)
+    # a different point (a changed entry of y) is evaluated, not recalled
+    Y2 = Y.copy()
+    Y2[1, 0] += 1e-3
+    J2 = prob.jac(t, Y2)
+    assert not np.array_equal(J2[:, :, 0], fresh[:, :, 0])
+    np.testing.assert_array_equal(J2[:, :, 1:], fresh[:, :, 1:])
+    assert prob.counters["jac"] == before["jac"] + 2
+
+
 def psi1_p2_acceleration_term(prob: PMPProblem, t: float, y: np.ndarray) -> np.ndarray:
     """The part of ∂ψ̇₁/∂p₂ that comes from ∂a/∂q depending on u, hence on p₂.
 

@@ -144,6 +144,9 @@ class PMPProblem:
         self.sharpness = sharpness
         #: evaluation counters, shared with the copies made by :meth:`with_options`
         self.counters = {"rhs": 0, "jac": 0, "rhs_nodes": 0}
+        # the last two right-hand-side evaluations (solve_bvp evaluates f at the nodes and
+        # the midpoints, then asks for the Jacobian at the same two point sets)
+        self._recent: list[tuple[np.ndarray, np.ndarray, tuple, np.ndarray]] = []
 
     @property
     def n_rhs(self) -> int:
@@ -211,7 +214,19 @@ class PMPProblem:
         """dy/dt at N nodes: t (N,), y (4m, N) → (4m, N)."""
         self.counters["rhs"] += 1
         self.counters["rhs_nodes"] += np.size(t)
-        return self._rhs_from(*self._evaluate(np.atleast_1d(t), y))
+        t = np.atleast_1d(t)
+        base = self._evaluate(t, y)
+        f = self._rhs_from(*base)
+        self._recent = [*self._recent[-1:], (t.copy(), np.array(y, dtype=float), base, f)]
+        return f
+
+    def _recall(self, t: np.ndarray, y: np.ndarray):
+        """The evaluation and right-hand side at exactly (t, y) if one of the last two."""
+        for tt, yy, base, f in self._recent:
+            if tt.shape == t.shape and yy.shape == y.shape and np.array_equal(tt, t):
+                if np.array_equal(yy, y):
+                    return base, f
+        return None
 
     def jac(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """∂(dy/dt)/∂y at N nodes, (4m, 4m, N).
@@ -229,8 +244,12 @@ class PMPProblem:
         m = self.m
         n = 4 * m
         N = t.size
-        base = self._evaluate(t, y)
-        f0 = self._rhs_from(*base)
+        recalled = self._recall(t, y)
+        if recalled is None:
+            base = self._evaluate(t, y)
+            f0 = self._rhs_from(*base)
+        else:
+            base, f0 = recalled
         J = np.zeros((n, n, N))
         for j in (*range(2 * m), *range(3 * m, 4 * m)):
             h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
