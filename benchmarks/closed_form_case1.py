@@ -157,9 +157,12 @@ class ClosedFormCase1:
             out.base_force = np.full((3, n), np.nan)
         return out
 
-    def f(self, t, x, u):
-        """Single-point dynamics with scalar (math-module) code, as fast as it gets in Python."""
-        qr, vr, ar = self.base_motion(float(t))
+    def f(self, t, x, u, base=None):
+        """Single-point dynamics with scalar (math-module) code, as fast as it gets in Python.
+
+        ``base``: the base motion at t when the caller has it (as ReducedDynamics.f).
+        """
+        qr, vr, ar = self.base_motion(float(t)) if base is None else base
         a1, a2 = self.fns[5](*qr, *vr, *ar, x[0], x[1], x[2], x[3], u[0], u[1], self.payload)
         return np.array([x[2], x[3], a1, a2])
 

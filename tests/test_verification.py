@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from scipy.integrate import solve_ivp
 
 import maxload
 from maxload.bvp import solve_tpbvp
-from maxload.verification import FINAL_ERROR_TOLERANCE, verify
+from maxload.redundancy import _cubic_at, quintic
+from maxload.verification import (
+    FINAL_ERROR_TOLERANCE,
+    VERIFY_ATOL,
+    VERIFY_RTOL,
+    interpolant_at,
+    open_loop_rhs,
+    solution_control,
+    verify,
+)
 
 
 @pytest.fixture(scope="module")
@@ -40,3 +51,180 @@ def test_single_link_verifies(tmp_path) -> None:
     v = verify(r, task)
     assert v.passed, v.message
     assert v.final_error < 1e-4
+
+
+# ------------------------------------------- the fast open loop against a textbook one
+def _reference_rhs(task, result):
+    """ẋ(t, x) of the open-loop simulation written the plain way (vector base-motion path,
+    full mass matrix, nonlinear effects, ``np.linalg.solve``, ``np.clip``); also returns
+    whether each torque was clipped."""
+    problem = task.problem(result.payload, final_time=result.final_time)
+    motion = problem.dynamics.base_motion
+    robot = task.robot
+    model, data = robot.model, robot.data
+    m = problem.m
+    arm, base = robot.arm_v, robot.base_v
+    R = problem.R / problem.scale  # the costate is that of the cost divided by the scale
+
+    def rhs(t: float, x: np.ndarray):
+        qr, vr, ar = (c[:, 0] for c in motion(np.array([t])))
+        y = result.raw.sol(np.array([t]))[:, 0]
+        q = np.zeros(robot.nq)
+        q[robot.base_q], q[robot.arm_q] = qr, y[:m]
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        u_free = -np.linalg.solve(R, np.linalg.solve(M[np.ix_(arm, arm)], y[3 * m :]))
+        k1, k2, v = task.actuators.k1, task.actuators.k2, y[m : 2 * m]
+        u = np.clip(u_free, -k1 - k2 * v, k1 - k2 * v)
+        q[robot.arm_q] = x[:m]
+        qd = np.zeros(robot.nv)
+        qd[base], qd[arm] = vr, x[m:]
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(model, data, q, qd)
+        acc = np.linalg.solve(M[np.ix_(arm, arm)], u - M[np.ix_(arm, base)] @ ar - h[arm])
+        return np.concatenate([x[m:], acc]), u != u_free
+
+    return problem, rhs
+
+
+@pytest.fixture(scope="module", params=[("wheeled-2link", 20.0), ("puma-track", 10.0)])
+def solved(request):
+    task = maxload.load_task(request.param[0])
+    return task, solve_tpbvp(task, request.param[1])
+
+
+def test_interpolant_at_is_the_ppoly(solved) -> None:
+    """The scalar evaluator gives sol(t) bit for bit, at breakpoints and beyond the ends too."""
+    _, r = solved
+    sol = r.raw.sol
+    at = interpolant_at(sol)
+    assert at is not sol
+    rng = np.random.default_rng(0)
+    tf = r.final_time
+    ts = np.concatenate([rng.uniform(0.0, tf, 300), sol.x, [-0.1, tf + 0.1, np.nextafter(tf, 0)]])
+    for t in ts:
+        np.testing.assert_array_equal(at(float(t)), sol(float(t)))
+
+
+def test_open_loop_rhs_matches_reference(solved) -> None:
+    """The fused, buffered right-hand side equals the plain one, clipped torques included."""
+    task, r = solved
+    problem, reference = _reference_rhs(task, r)
+    fast = open_loop_rhs(task, problem, r)
+    m = problem.m
+    rng = np.random.default_rng(1)
+    clipped = 0
+    for t in rng.uniform(0.0, r.final_time, 200):
+        x = r.raw.sol(t)[: 2 * m] + rng.normal(scale=0.05, size=2 * m)
+        want, sat = reference(t, x)
+        clipped += int(sat.sum())
+        np.testing.assert_allclose(fast(t, x), want, rtol=1e-10, atol=1e-10)
+    assert clipped > 0  # the bounds are active somewhere
+
+
+def _textbook_final_state(task, result) -> tuple[np.ndarray, np.ndarray]:
+    """The open-loop simulation as first written: ``sol(t)``, the base motion once for the
+    control and once for the dynamics, ``np.triu`` symmetrisation, ``np.linalg.solve``,
+    ``np.clip`` to the bounds' own ``lower``/``upper``; returns (x(t_f), x_f)."""
+    problem = task.problem(result.payload, final_time=result.final_time)
+    motion = problem.dynamics.base_motion
+    robot = task.robot
+    model, data = robot.model, robot.data
+    m = problem.m
+    ix = np.ix_(robot.arm_v, robot.arm_v)
+
+    def arm_mass(q):
+        M = pin.crba(model, data, q)[ix]
+        return np.triu(M) + np.triu(M, 1).T
+
+    def rhs(t, x):
+        y = result.raw.sol(t)
+        q = np.zeros(robot.nq)
+        q[robot.base_q], q[robot.arm_q] = motion(t)[0], y[:m]
+        u = -problem._Rinv @ np.linalg.solve(arm_mass(q), y[3 * m :])
+        v = y[m : 2 * m]
+        u = np.clip(u, task.actuators.lower(v), task.actuators.upper(v))
+        qr, vr, ar = motion(t)
+        q[robot.base_q], q[robot.arm_q] = qr, x[:m]
+        qd, qdd = np.zeros(robot.nv), np.zeros(robot.nv)
+        qd[robot.base_v], qd[robot.arm_v], qdd[robot.base_v] = vr, x[m:], ar
+        tau0 = pin.rnea(model, data, q, qd, qdd)[robot.arm_v]
+        return np.concatenate([x[m:], np.linalg.solve(arm_mass(q), u - tau0)])
+
+    sol = solve_ivp(
+        rhs,
+        (0.0, result.final_time),
+        problem.x0,
+        method="DOP853",
+        rtol=VERIFY_RTOL,
+        atol=VERIFY_ATOL,
+        dense_output=True,
+    )
+    return sol.y[:, -1], problem.xf
+
+
+def test_verify_matches_textbook_simulation(solved) -> None:
+    """verify's final state and error are those of the plainly written simulation to 1e-9.
+
+    The integrator's step-size control at the torque switches turns rhs differences of
+    1e-16 into final-state differences of ~1e-6, so this holds only while the fast path
+    does the same floating-point operations (it does: the agreement is exact).
+    """
+    task, r = solved
+    xT, xf = _textbook_final_state(task, r)
+    v = verify(r, task)
+    np.testing.assert_allclose(v.final_state, xT, rtol=0, atol=1e-9)
+    assert abs(v.final_error - np.max(np.abs(xT - xf))) <= 1e-9
+
+
+def test_solution_control_matches_the_dynamics_evaluation(solved) -> None:
+    """The node torques equal Eq. 32 on a full ReducedDynamics.evaluate."""
+    task, r = solved
+    problem = task.problem(r.payload, final_time=r.final_time)
+    m = problem.m
+    t = np.linspace(0.0, r.final_time, 101)
+    y = r.raw.sol(t)
+    ev = problem.dynamics.evaluate(t, y[:m], y[m : 2 * m], np.zeros((m, t.size)), False)
+    want = problem.control(ev.Z, y[3 * m :], y[m : 2 * m]).u
+    np.testing.assert_allclose(solution_control(task, r, t), want, rtol=1e-13, atol=1e-12)
+
+
+def test_crba_returns_the_whole_mass_matrix(solved) -> None:
+    """The fast paths take pin.crba's output as symmetric (its binding copies the triangle)."""
+    task, _ = solved
+    robot = task.robot
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        M = pin.crba(robot.model, robot.data, rng.uniform(-3.0, 3.0, robot.nq))
+        np.testing.assert_array_equal(M, M.T)
+
+
+def test_scalar_heading_is_the_spline() -> None:
+    """The differential drive's single-time heading is its spline's value bit for bit."""
+    motion = maxload.load_task("wheeled-2link").base_motion
+    rng = np.random.default_rng(2)
+    for s in np.concatenate([rng.uniform(0.0, 1.0, 500), motion._heading.x]):
+        assert _cubic_at(motion._heading_s, motion._heading_c, float(s)) == motion._heading(s)
+
+
+def test_scalar_track_is_the_quintic() -> None:
+    """The track's single-time motion is the quintic's value bit for bit."""
+    motion = maxload.load_task("puma-track").base_motion
+    d = motion.end - motion.start
+    for t in np.linspace(-0.5, motion.duration + 0.5, 301):
+        s, ds, dds = quintic(np.asarray(t), motion.duration)
+        want = (motion.start + d * s, d * ds, d * dds)
+        for a, b in zip(motion(float(t)), want, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_scalar_base_motion_matches_vector_path(solved) -> None:
+    """The single-time base motion (used per rhs call) agrees with the vectorised one."""
+    task, r = solved
+    motion = task.problem(r.payload, final_time=r.final_time).dynamics.base_motion
+    ts = np.linspace(-0.1, r.final_time + 0.1, 97)
+    vec = motion(ts)
+    for k, t in enumerate(ts):
+        for a, b in zip(motion(float(t)), vec, strict=True):
+            np.testing.assert_allclose(a, b[:, k], rtol=1e-14, atol=1e-14)

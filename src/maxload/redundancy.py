@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import logging
 from abc import ABC, abstractmethod
+from bisect import bisect_right
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -63,6 +64,31 @@ def quintic(t: np.ndarray | float, duration: float) -> tuple[np.ndarray, np.ndar
     ds = np.where(inside, 30.0 * tau**2 * (1.0 - tau) ** 2 / duration, 0.0)
     dds = np.where(inside, 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / duration**2, 0.0)
     return s, ds, dds
+
+
+def _cubic_at(breaks: list[float], coeffs: np.ndarray, s: float) -> float:
+    """A scalar cubic ``PPoly`` at one point, bit for bit as ``scipy`` evaluates it.
+
+    Parameters
+    ----------
+    breaks : list of n + 1 floats
+        Breakpoints, ascending.
+    coeffs : (n, 4) array
+        ``PPoly.c.T``: per interval the coefficients of (s − s_i)³, ², ¹, ⁰.
+    s : float
+        Where to evaluate; outside the breakpoints the end polynomials extrapolate.
+
+    Notes
+    -----
+    ``PPoly.__call__`` costs ~4 µs for one point, this ~0.5 µs.  The interval is the one
+    scipy's ``find_interval`` picks (s_i ≤ s < s_{i+1}, the last one closed) and the sum
+    is formed in scipy's order, c₃ + c₂h + c₁h² + c₀h³ with h² = h·h and h³ = h²·h.
+    """
+    i = min(max(bisect_right(breaks, s) - 1, 0), len(breaks) - 2)
+    c0, c1, c2, c3 = coeffs[i].tolist()
+    h = s - breaks[i]
+    h2 = h * h
+    return c3 + c2 * h + c1 * h2 + c0 * (h2 * h)
 
 
 class BaseMotion(ABC):
@@ -126,10 +152,27 @@ class QuinticTrack(BaseMotion):
         self.n = self.start.size
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if isinstance(t, float) or np.ndim(t) == 0:
+            return self._scalar(float(t))
         s, ds, dds = quintic(t, self.duration)
         d = (self.end - self.start).reshape((-1,) + (1,) * np.ndim(s))
         q = self.start.reshape(d.shape) + d * s
         return q, d * ds, d * dds
+
+    def _scalar(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Fast path of ``__call__`` for one time (forward simulations call it per step).
+
+        :func:`quintic` in Python floats: for one time numpy computes on scalars too (the
+        same operations and ``pow``), so the numbers are the same, at a third of the cost.
+        """
+        T = float(self.duration)
+        tau = min(max(t / T, 0.0), 1.0)
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        inside = 0.0 <= t <= T
+        ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T if inside else 0.0
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2 if inside else 0.0
+        d = self.end - self.start
+        return self.start + d * s, d * ds, d * dds
 
     def with_duration(self, duration: float) -> QuinticTrack:
         return QuinticTrack(self.start, self.end, duration)
@@ -243,10 +286,17 @@ class DifferentialDrive(BaseMotion):
             ss = np.union1d(ss, layer)
         th = sol.sol(ss)[0]
         self._heading = CubicHermiteSpline(ss, th, slope(th))
+        # the same spline for one s at a time (see _scalar): breakpoints as a list for bisect,
+        # one row of coefficients per interval
+        self._heading_s = ss.tolist()
+        self._heading_c = np.ascontiguousarray(self._heading.c.T)
+        # start, end − start and L₀ as Python floats: their arithmetic is several times
+        # cheaper than numpy scalars' and gives the same numbers
+        self._line = (*self.start.tolist(), *d.tolist(), self.offset)
         self.final_heading = float(sol.y[0, -1])
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if np.ndim(t) == 0:
+        if isinstance(t, float) or np.ndim(t) == 0:
             return self._scalar(float(t))
         t = np.asarray(t, dtype=float)
         s, ds, dds = quintic(t, self.duration)
@@ -269,14 +319,14 @@ class DifferentialDrive(BaseMotion):
         inside = 0.0 <= t <= T
         ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T if inside else 0.0
         dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2 if inside else 0.0
-        dx, dy = self.end - self.start
-        th = float(self._heading(s))
-        c, sn = np.cos(th), np.sin(th)
+        x0, y0, dx, dy, L0 = self._line
+        th = _cubic_at(self._heading_s, self._heading_c, s)
+        c, sn = float(np.cos(th)), float(np.sin(th))
         xd, yd, xdd, ydd = dx * ds, dy * ds, dx * dds, dy * dds
-        thd = (yd * c - xd * sn) / self.offset
-        thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / self.offset
+        thd = (yd * c - xd * sn) / L0
+        thdd = (ydd * c - xdd * sn - thd * (yd * sn + xd * c)) / L0
         return (
-            np.array([self.start[0] + dx * s, self.start[1] + dy * s, th]),
+            np.array([x0 + dx * s, y0 + dy * s, th]),
             np.array([xd, yd, thd]),
             np.array([xdd, ydd, thdd]),
         )

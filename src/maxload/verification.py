@@ -7,17 +7,26 @@ rtol = 1e-8, atol = 1e-10: far below the 1e-3 acceptance), and we report the
 final-state error against the target and the worst violation of the
 speed-dependent torque bounds on a fine time grid, evaluated both with the
 solution's own velocities and with the simulated ones.
+
+The right-hand side (:func:`open_loop_rhs`) is the cost of a verification: ~1400 calls
+for Case 1.  It evaluates the base motion once per call for control and dynamics and
+uses scalar fast paths that give the same numbers as the plain version bit for bit.
 """
 
 from __future__ import annotations
 
+from bisect import bisect_right
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
+from scipy.interpolate import PPoly
 
 from maxload.bvp import TPBVPResult
+from maxload.dynamics import _index_slice, _solve
+from maxload.pmp import PMPProblem
 
 #: A reported payload's open-loop final-state error must not exceed this [rad, rad/s, m, m/s].
 FINAL_ERROR_TOLERANCE = 1e-3
@@ -76,21 +85,140 @@ class Verification:
         }
 
 
-def solution_control(task, result: TPBVPResult, t: np.ndarray) -> np.ndarray:
-    """The solution's torque at times t, (m, N) [N·m], from the state–costate interpolant."""
-    problem = task.problem(result.payload, final_time=result.final_time)
+def solution_control(
+    task, result: TPBVPResult, t: np.ndarray, problem: PMPProblem | None = None
+) -> np.ndarray:
+    """The solution's torque at times t, (m, N) [N·m], from the state–costate interpolant.
+
+    Eq. 32 (:meth:`PMPProblem.control`) with Z = M_nr,nr⁻¹ formed node-stacked exactly as
+    :meth:`ReducedDynamics.evaluate` forms it (the same numbers), without its RNEA pass.
+
+    Parameters
+    ----------
+    task
+        The task.
+    result
+        The TPBVP solution.
+    t : (N,) [s]
+    problem
+        ``task.problem(result.payload, final_time=result.final_time)`` if already built.
+    """
+    if problem is None:
+        problem = task.problem(result.payload, final_time=result.final_time)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
     m = problem.m
-    y = result.raw.sol(np.atleast_1d(t))
-    law: list = []
+    y = result.raw.sol(t)
+    robot = task.robot
+    model, data = robot.model, robot.data
+    Q = np.empty((t.size, robot.nq))
+    Q[:, robot.base_q] = problem.dynamics.base_states(t)[0].T
+    Q[:, robot.arm_q] = y[:m].T
+    Mf = np.empty((t.size, robot.nv, robot.nv))
+    crba = pin.crba
+    for k in range(t.size):
+        Mf[k] = crba(model, data, Q[k])
+    arm = _index_slice(robot.arm_v)
+    Mnn = Mf[:, arm][:, :, arm]
+    iu = np.triu_indices(m, 1)
+    Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
+    return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
 
-    def control(Z, tau0, v_nr):
-        law.append(problem.control(Z, y[3 * m :], y[m : 2 * m]))
-        return law[0].u
 
-    problem.dynamics.evaluate(
-        np.atleast_1d(t), y[:m], y[m : 2 * m], None, derivatives=False, control=control
-    )
-    return law[0].u
+def interpolant_at(sol: Callable[[float], np.ndarray]) -> Callable[[float], np.ndarray]:
+    """``sol(t)`` for one time t, fast for a cubic ``PPoly`` such as solve_bvp's ``sol``.
+
+    Parameters
+    ----------
+    sol
+        The interpolant; for a ``PPoly`` of cubics with vector values (solve_bvp's, whose
+        ``c`` is (4, n, k)) a faster scalar evaluator is returned, otherwise ``sol`` itself.
+
+    Returns
+    -------
+    Callable
+        ``t [s] → (k,) array``, bit for bit ``sol(t)``: the interval is the one scipy's
+        ``find_interval`` picks (x_i ≤ t < x_{i+1}, the end ones extrapolating) and the sum
+        is formed in scipy's order, c₃ + c₂h + c₁h² + c₀h³ with h² = h·h, h³ = h²·h.  One
+        call costs ~2.5 µs instead of ~5.5 µs.
+    """
+    cubic = isinstance(sol, PPoly) and sol.c.ndim == 3 and sol.c.shape[0] == 4
+    if not (cubic and sol.extrapolate is True and sol.x[-1] > sol.x[0]):
+        return sol
+    breaks = sol.x.tolist()
+    last = len(breaks) - 2
+    rows = [tuple(sol.c[:, i]) for i in range(sol.c.shape[1])]
+
+    def at(t: float) -> np.ndarray:
+        i = bisect_right(breaks, t) - 1
+        i = 0 if i < 0 else last if i > last else i
+        c0, c1, c2, c3 = rows[i]
+        h = t - breaks[i]
+        h2 = h * h
+        return c3 + c2 * h + c1 * h2 + c0 * (h2 * h)
+
+    return at
+
+
+def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
+    """ẋ(t, x) of the open-loop simulation: Eq. 32 on the solution's interpolant, then f.
+
+    The torque at t is ``u = clip(−R⁻¹ M_nr,nr⁻¹(q_r(t), q(t)) p₂(t), U⁻(v(t)), U⁺(v(t)))``
+    with q, v, p₂ from ``result.raw.sol(t)`` (a function of time only), applied to the
+    reduced dynamics at the simulated state x.  The base motion is evaluated once per call
+    and shared by the two; buffers, slices, scalar fast paths of the interpolant and the
+    base motion and a direct LAPACK solve make one call ~4× cheaper than the textbook
+    version (~18 µs against ~75 µs for Case 1, ``benchmarks/bench_verify.py``) while doing
+    the same floating-point operations: the simulation turns rhs differences of 1e-16
+    into final-state differences of ~1e-6 through the step-size control at the torque
+    switches, so anything else would change the verification's numbers.
+
+    Parameters
+    ----------
+    task
+        The task (its robot carries ``result.payload``; its arm actuator bounds clip u).
+    problem
+        ``task.problem(result.payload, final_time=result.final_time)``.
+    result
+        The TPBVP solution.
+
+    Returns
+    -------
+    Callable
+        ``rhs(t [s], x (2m,)) → (2m,)``.
+    """
+    dyn = problem.dynamics
+    m = problem.m
+    robot = task.robot
+    model, data = robot.model, robot.data
+    crba = pin.crba
+    y_at = interpolant_at(result.raw.sol)
+    base_motion = dyn.base_motion
+    f = dyn.f
+    base_q, arm_q, arm = (_index_slice(i) for i in (robot.base_q, robot.arm_q, robot.arm_v))
+    block = (arm, arm) if isinstance(arm, slice) else np.ix_(robot.arm_v, robot.arm_v)
+    q = np.zeros(robot.nq)
+    neg_rinv = -problem._Rinv
+    # −R⁻¹ z as a product with the diagonal when R is diagonal (it must be with bounds):
+    # the same numbers as the matrix product, whose other terms are exact zeros
+    diagonal = not np.any(neg_rinv - np.diag(np.diag(neg_rinv)))
+    gain = np.diag(neg_rinv).copy()
+    bounds = task.actuators
+    k1, k2 = bounds.k1, bounds.k2
+    neg_k1 = -k1
+    v_part, p2_part = slice(m, 2 * m), slice(3 * m, 4 * m)
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        y = y_at(t)
+        base = base_motion(t)
+        q[base_q] = base[0]
+        q[arm_q] = y[:m]
+        z = _solve(crba(model, data, q)[block], y[p2_part])  # M_nr,nr⁻¹ p₂ (pin.crba: M whole)
+        u = gain * z if diagonal else neg_rinv @ z
+        k2v = k2 * y[v_part]
+        u = np.minimum(np.maximum(u, neg_k1 - k2v), k1 - k2v)  # clip to [U⁻(v), U⁺(v)]
+        return f(t, x, u, base)
+
+    return rhs
 
 
 def verify(result: TPBVPResult, task=None, grid_points: int = 2001) -> Verification:
@@ -115,32 +243,12 @@ def verify(result: TPBVPResult, task=None, grid_points: int = 2001) -> Verificat
     m = problem.m
     grid = np.linspace(0.0, tf, grid_points)
     nodes = np.union1d(grid, result.t)
-    u_nodes = solution_control(task, result, nodes)
+    u_nodes = solution_control(task, result, nodes, problem)
     # open-loop control: Eq. 32 on the solution's state–costate interpolant at time t — a
     # function of time only, smooth between switches (a piecewise-linear interpolation of
     # u on a grid would put a kink at every grid point and cost the integrator ~5× the steps)
-    robot = task.robot
-    model, data = robot.model, robot.data
-    sol_y = result.raw.sol
-    q_full = np.zeros(robot.nq)
-    arm_ix = np.ix_(robot.arm_v, robot.arm_v)
-    bounds = task.actuators
-
-    def control(t: float) -> np.ndarray:
-        y = sol_y(t)
-        q_full[robot.base_q] = dyn.base_motion(t)[0]
-        q_full[robot.arm_q] = y[:m]
-        M = pin.crba(model, data, q_full)[arm_ix]
-        M = np.triu(M) + np.triu(M, 1).T
-        u = -problem._Rinv @ np.linalg.solve(M, y[3 * m :])
-        v = y[m : 2 * m]
-        return np.clip(u, bounds.lower(v), bounds.upper(v))
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        return dyn.f(t, x, control(t))
-
     sol = solve_ivp(
-        rhs,
+        open_loop_rhs(task, problem, result),
         (0.0, tf),
         problem.x0,
         method="DOP853",
