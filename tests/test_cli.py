@@ -162,6 +162,10 @@ def test_solve_is_certified_by_default_and_plain_on_request(solved):
     assert plain["payload"] == summary(solved)["payload"]  # nothing to overturn here
     quick = json.loads(ok(run("solve", TASK, "--no-certify", "--json")).stdout)
     assert quick["search"]["rule"] == "robust" and quick["search"]["certified"] is None
+    # direct bracketing: the same bracket in two probes (one solved, one proved)
+    fast = json.loads(ok(run("solve", TASK, "--bracketing", "direct", "--json")).stdout)
+    assert fast["bracket"] == summary(solved)["bracket"] and len(fast["probes"]) == 2
+    assert fast["probes"][1]["outcome"] == "infeasible" and fast["search"]["bracket_proved"]
 
 
 def test_tpbvp_and_plot(tmp_path):
@@ -392,6 +396,8 @@ def test_other_verbs_refuse_a_non_result(tmp_path, verb):
         (("solve", TASK, "--method", "both", "--scheme", "euler"), "--scheme"),
         (("solve", TASK, "--method", "fast"), "--method"),
         (("solve", TASK, "--nodes", "50"), "--method direct"),
+        (("solve", TASK, "--bracketing", "direct", "--plain"), "--plain"),
+        (("solve", TASK, "--bracketing", "golden"), "--bracketing"),
     ],
 )
 def test_bad_arguments(args, needle):

@@ -403,6 +403,7 @@ def _run_search(
     """
     from maxload.search import max_payload
 
+    _check_rule(args)
     started = time.perf_counter()
     history = None
     if args.resume:
@@ -438,6 +439,7 @@ def _run_search(
             history=history,
             robust=not args.plain,
             certify=args.certify and not args.plain,
+            bracketing=args.bracketing,
         )
     except KeyboardInterrupt:
         progress.close()
@@ -468,11 +470,20 @@ def _run_search(
     return code, res, summary
 
 
+def _check_rule(args: argparse.Namespace) -> None:
+    """Refuse search options that do not go together."""
+    if getattr(args, "plain", False) and getattr(args, "bracketing", "fig1") == "direct":
+        raise UsageError(
+            "--bracketing direct uses the robust search's proofs: it cannot go with --plain"
+        )
+
+
 def _rule_args(args: argparse.Namespace) -> list[str]:
-    """The ``--plain`` / ``--no-certify`` options of a search command line."""
+    """The ``--bracketing``, ``--plain`` and ``--no-certify`` options of a search command."""
+    out = [] if getattr(args, "bracketing", "fig1") == "fig1" else ["--bracketing", "direct"]
     if getattr(args, "plain", False):
-        return ["--plain"]
-    return [] if getattr(args, "certify", True) else ["--no-certify"]
+        return [*out, "--plain"]
+    return out if getattr(args, "certify", True) else [*out, "--no-certify"]
 
 
 def _method_args(args: argparse.Namespace) -> list[str]:
@@ -922,6 +933,7 @@ def sweep_point(
     out_dir: str | None,
     robust: bool = True,
     certify: bool = True,
+    bracketing: str = "fig1",
 ) -> dict:
     """Maximum payload at one final time [s]: a worker of ``maxload sweep``.
 
@@ -961,7 +973,13 @@ def sweep_point(
         if out_dir is not None:
             report.prepare_directory(out_dir, task, "max-payload")
             checkpoint = report.SearchCheckpoint(out_dir, task)
-        res = max_payload(task, callback=checkpoint, robust=robust, certify=certify and robust)
+        res = max_payload(
+            task,
+            callback=checkpoint,
+            robust=robust,
+            certify=certify and robust,
+            bracketing=bracketing,
+        )
         if out_dir is not None:
             report.write_result(out_dir, res, task)
         row.update(
@@ -984,6 +1002,7 @@ def sweep_point(
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Maximum payload for each final time (the paper's Table V study), in parallel."""
     started = time.perf_counter()
+    _check_rule(args)
     task = _load_task(args.task)  # bad input fails here, before any worker starts
     final_times = args.final_times
     spec = _task_spec_for_workers(args.task)
@@ -999,7 +1018,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         + ("s" if workers > 1 else "")
     )
     rows: list[dict] = []
-    rule = (not args.plain, args.certify and not args.plain)
+    rule = (not args.plain, args.certify and not args.plain, args.bracketing)
 
     def done(row: dict) -> None:
         rows.append(row)
@@ -1093,11 +1112,11 @@ def _sweep_parallel(
     target: Callable[[float], str | None],
     workers: int,
     done: Callable[[dict], None],
-    rule: tuple[bool, bool] = (True, True),
+    rule: tuple[bool, bool, str] = (True, True, "fig1"),
 ) -> None:
     """Run :func:`sweep_point` over the final times in a process pool.
 
-    ``rule`` is ``(robust, certify)`` of :func:`~maxload.search.max_payload`.
+    ``rule`` is ``(robust, certify, bracketing)`` of :func:`~maxload.search.max_payload`.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -1198,6 +1217,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=False,
         help="the paper's Fig. 1 rule: the first solver failure counts (no retries, no "
         "proofs of infeasibility, no certification)",
+    )
+    search_rule.add_argument(
+        "--bracketing",
+        choices=("fig1", "direct"),
+        default="fig1",
+        help="fig1: the paper's search from m_p,min (default); direct: the direct method's "
+        "maximum first, then Fig. 1's grid point just below it (2 probes when the methods "
+        "agree)",
     )
     search_rule.add_argument(
         "--no-certify",

@@ -151,6 +151,7 @@ class ReducedDynamics:
         base_force: bool = False,
         control: object | None = None,
         reuse: DynamicsEvaluation | None = None,
+        reuse_mass: DynamicsEvaluation | None = None,
     ) -> DynamicsEvaluation:
         """Evaluate the reduced dynamics at N nodes.
 
@@ -170,6 +171,9 @@ class ReducedDynamics:
         reuse
             An evaluation at the same (t, q_nr, v_nr): its Z and τ₀ are reused
             (only the torques differ), saving the CRBA and RNEA passes.
+        reuse_mass
+            An evaluation at the same (t, q_nr) (v_nr may differ): its Z is
+            reused (M depends on q only), saving the CRBA pass.
         """
         robot = self.robot
         model, data = robot.model, robot.data
@@ -193,6 +197,12 @@ class ReducedDynamics:
         # cost several times the Pinocchio calls themselves.
         if reuse is not None:
             Z, tau0 = reuse.Z, reuse.tau0
+        elif reuse_mass is not None:
+            Z = reuse_mass.Z
+            T = np.empty((N, nv))
+            for k in range(N):
+                T[k] = rnea(model, data, Q[k], V[k], A[k])
+            tau0 = T[:, arm].T
         else:
             T = np.empty((N, nv))
             Mf = np.empty((N, nv, nv))
@@ -216,11 +226,15 @@ class ReducedDynamics:
             if derivatives:
                 Dq = np.empty((N, nv, nv))
                 Dv = np.empty((N, nv, nv))
-                T = np.empty((N, nv))
                 derivs = pin.computeRNEADerivatives
-                for k in range(N):
-                    Dq[k], Dv[k], _ = derivs(model, data, Q[k], V[k], A[k])
-                    T[k] = data.tau
+                if base_force:
+                    T = np.empty((N, nv))
+                    for k in range(N):
+                        Dq[k], Dv[k], _ = derivs(model, data, Q[k], V[k], A[k])
+                        T[k] = data.tau
+                else:
+                    for k in range(N):
+                        Dq[k], Dv[k], _ = derivs(model, data, Q[k], V[k], A[k])
                 out.da_dq = -np.matmul(Z, Dq[:, arm][:, :, arm])
                 out.da_dv = -np.matmul(Z, Dv[:, arm][:, :, arm])
             elif base_force:

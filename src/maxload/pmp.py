@@ -147,6 +147,8 @@ class PMPProblem:
         # the last two right-hand-side evaluations (solve_bvp evaluates f at the nodes and
         # the midpoints, then asks for the Jacobian at the same two point sets)
         self._recent: list[tuple[np.ndarray, np.ndarray, tuple, np.ndarray]] = []
+        # dynamics objects of other kinds (the closed-form benchmark model) may not take it
+        self._reuse_mass = isinstance(dynamics, ReducedDynamics)
 
     @property
     def n_rhs(self) -> int:
@@ -180,7 +182,7 @@ class PMPProblem:
         m = self.m
         return y[:m], y[m : 2 * m], y[2 * m : 3 * m], y[3 * m :]
 
-    def _evaluate(self, t: np.ndarray, y: np.ndarray, reuse=None):
+    def _evaluate(self, t: np.ndarray, y: np.ndarray, reuse=None, reuse_mass=None):
         q, v, p1, p2 = self._split(y)
         law: list[ControlLaw] = []
 
@@ -188,7 +190,10 @@ class PMPProblem:
             law.append(self.control(Z, p2, v_nr))
             return law[0].u
 
-        ev = self.dynamics.evaluate(t, q, v, None, derivatives=True, control=control, reuse=reuse)
+        kw = {} if reuse_mass is None else {"reuse_mass": reuse_mass}
+        ev = self.dynamics.evaluate(
+            t, q, v, None, derivatives=True, control=control, reuse=reuse, **kw
+        )
         return q, v, p1, p2, ev, law[0]
 
     def _rhs_from(self, q, v, p1, p2, ev, law) -> np.ndarray:
@@ -255,8 +260,16 @@ class PMPProblem:
             h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
             yp = y.copy()
             yp[j] += h
-            # a costate column leaves (q, v) and hence M and τ₀ unchanged
-            fp = self._rhs_from(*self._evaluate(t, yp, reuse=base[4] if j >= 3 * m else None))
+            # a costate column leaves (q, v) and hence M and τ₀ unchanged; a velocity
+            # column leaves q and hence M unchanged
+            fp = self._rhs_from(
+                *self._evaluate(
+                    t,
+                    yp,
+                    reuse=base[4] if j >= 3 * m else None,
+                    reuse_mass=base[4] if m <= j < 2 * m and self._reuse_mass else None,
+                )
+            )
             J[:, j, :] = (fp - f0) / h
         J[3 * m :, 2 * m : 3 * m, :] = -np.eye(m)[:, :, None]
         return J
