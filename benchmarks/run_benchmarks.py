@@ -54,6 +54,18 @@ OPTIMISATION_LOG = [
     "| no per-node fancy indexing in ReducedDynamics | 0.20 s | 15 s | 23.875 kg | 14.875 kg |",
     "| probes capped at 1000 mesh nodes (feasible solutions need ≤ 400); preallocated "
     "single-point f for verification | 0.20 s | 11–14 s | 23.875 kg | 14.875 kg |",
+    "| robust search (issue 7) becomes the default: retries near the bracket, proofs from "
+    "the direct NLP | 0.17 s | 7.5 s (12 probes) | 23.875 kg | 14.875 kg |",
+    "| jac recalls the f that solve_bvp evaluated at the same nodes / midpoints | 0.154 s | "
+    "— | 23.875 kg | 14.875 kg |",
+    "| verification: fused open-loop RHS, one base-motion evaluation per call, dgesv, scalar "
+    "base-motion paths (verify 125 → 36 ms, bit-identical; `benchmarks/bench_verify.py`) | "
+    "0.154 s | 6.2–6.8 s | 23.875 kg | 14.875 kg |",
+    "| velocity columns of jac reuse M (CRBA skipped) | ≈ 8 % less by the minimum of 15 | — "
+    "| 23.875 kg | 14.875 kg |",
+    '| `bracketing="direct"`: direct limit, then one probe on Fig. 1\'s grid below it '
+    "(guess on 41 nodes: 164 took 1.45 s instead of 0.42 s) | — | 1.0–1.2 s (2 probes) | "
+    "23.875 kg | 14.875 kg |",
     "",
 ]
 
@@ -234,16 +246,20 @@ def main(argv: list[str] | None = None) -> int:
 
     # cost against mesh size: Case 1 solves on fixed meshes (one Newton solve each)
     mesh = {}
+    mesh_closed = {}
     prob = case1.problem(10.0)
+    prob_closed = closed.problem(10.0)
     ref = solve_tpbvp(case1, 10.0)
     for nodes in (50, 100, 200, 400, 800):
         tt = np.linspace(0.0, case1.final_time, nodes)
         yy = ref.raw.sol(tt)
-        t0 = time.perf_counter()
-        for _ in range(rep):
-            prob.jac(tt, yy)
-            prob.rhs(tt, yy)
-        mesh[nodes] = (time.perf_counter() - t0) / rep
+        for target, pr in ((mesh, prob), (mesh_closed, prob_closed)):
+            t0 = time.perf_counter()
+            for _ in range(rep):
+                # rhs then jac at the same points, as solve_bvp calls them
+                pr.rhs(tt, yy)
+                pr.jac(tt, yy)
+            target[nodes] = (time.perf_counter() - t0) / rep
 
     prof = profile_top(lambda: solve_tpbvp(case1, 10.0))
 
@@ -338,11 +354,15 @@ def main(argv: list[str] | None = None) -> int:
         "",
         "## Cost of one RHS + Jacobian evaluation against mesh size (Case 1)",
         "",
-        "| nodes | time | per node |",
-        "|---|---|---|",
+        "| nodes | time | per node | closed-form model | per node | ratio |",
+        "|---|---|---|---|---|---|",
     ]
     for n, t in mesh.items():
-        lines.append(f"| {n} | {1e3 * t:.1f} ms | {1e6 * t / n:.1f} µs |")
+        tc = mesh_closed[n]
+        lines.append(
+            f"| {n} | {1e3 * t:.1f} ms | {1e6 * t / n:.1f} µs | {1e3 * tc:.1f} ms | "
+            f"{1e6 * tc / n:.1f} µs | {t / tc:.2f} |"
+        )
     # ---- where the issue's targets stand
     solve_t = rows["case1 solve, analytic fun_jac"]["time"]
     per_node = [t / n for n, t in mesh.items()]
