@@ -195,6 +195,44 @@ def profile_top(fn, n: int = 8) -> str:
     return "\n".join(lines[start : start + n + 1])
 
 
+def pinocchio_floor(task, ref, repeats: int, nodes: int = 200) -> dict:
+    """Per node: the bare Pinocchio calls of one RHS evaluation against the whole evaluation [s].
+
+    One RHS evaluation of the PMP problem makes three C++ calls per node (RNEA at zero arm
+    acceleration, CRBA, RNEA derivatives at the actual one); timed here in a bare loop
+    against ``PMPProblem.rhs`` on the same nodes (minimum of ``repeats`` × 20 calls).
+    """
+    robot = task.robot
+    model, data = robot.model, robot.data
+    prob = task.problem(10.0)
+    t = np.linspace(0.0, task.final_time, nodes)
+    y = ref.raw.sol(t)
+    qr, vr, ar = prob.dynamics.base_states(t)
+    Q = np.zeros((nodes, robot.nq))
+    V = np.zeros((nodes, robot.nv))
+    A = np.zeros((nodes, robot.nv))
+    Q[:, robot.base_q], Q[:, robot.arm_q] = qr.T, y[: task.m].T
+    V[:, robot.base_v], V[:, robot.arm_v] = vr.T, y[task.m : 2 * task.m].T
+    A[:, robot.base_v] = ar.T
+
+    def bare():
+        for k in range(nodes):
+            pin.rnea(model, data, Q[k], V[k], A[k])
+            pin.crba(model, data, Q[k])
+            pin.computeRNEADerivatives(model, data, Q[k], V[k], A[k])
+
+    out = {}
+    for name, fn in (("pinocchio", bare), ("rhs", lambda: prob.rhs(t, y))):
+        best = np.inf
+        for _ in range(max(repeats, 3)):
+            t0 = time.perf_counter()
+            for _ in range(20):
+                fn()
+            best = min(best, (time.perf_counter() - t0) / 20 / nodes)
+        out[name] = best
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -262,6 +300,7 @@ def main(argv: list[str] | None = None) -> int:
             target[nodes] = (time.perf_counter() - t0) / rep
 
     prof = profile_top(lambda: solve_tpbvp(case1, 10.0))
+    floor = pinocchio_floor(case1, ref, rep)
 
     base = rows["case1 solve, fun_jac=None"]["time"]
     lines = [
@@ -399,7 +438,24 @@ def main(argv: list[str] | None = None) -> int:
     lines += ["", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {'yes' if c else 'no'} |" for a, b, c in tgt]
     lines += ["", *OPTIMISATION_LOG]
+    c100, c800 = mesh[100] / mesh_closed[100], mesh[800] / mesh_closed[800]
     lines += [
+        "",
+        "## Largest remaining cost",
+        "",
+        "The per-node Pinocchio calls of `ReducedDynamics.evaluate`: one RHS evaluation on "
+        f"200 Case 1 nodes costs {1e6 * floor['rhs']:.1f} µs per node, of which "
+        f"{1e6 * floor['pinocchio']:.1f} µs ({100 * floor['pinocchio'] / floor['rhs']:.0f} %) "
+        "are the three C++ calls alone (RNEA, CRBA, RNEA derivatives), made one node at a "
+        "time from Python. The Python wheel has no batched CRBA or RNEA derivatives (only "
+        "`rneaInParallel`/`abaInParallel`) and no second-order derivatives, so the Jacobian "
+        "takes 2m + 1 such evaluations per node (q and v columns by differences, the p₂ columns "
+        "re-using M and τ₀, the v columns re-using M) — the profile below shows `evaluate` "
+        "owning most of a solve. The closed-form model evaluates a whole mesh in a few array "
+        f"operations: per node it is {c100:.1f}× cheaper at 100 nodes and {c800:.1f}× at 800, "
+        "and that difference is what the search ratios above measure. Closing it needs a "
+        "batched or code-generated Pinocchio (e.g. `pinocchio.casadi`, absent from the PyPI "
+        "wheel), not more Python.",
         "",
         "## Profile of one Case 1 solve (cProfile, by own time)",
         "",
