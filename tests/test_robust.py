@@ -282,12 +282,26 @@ def test_direct_bracketing_finds_the_fig1_bracket_of_case1(case1: maxload.Task) 
     assert above.proof.startswith("direct method") and res.bracket_proved
 
 
-def test_direct_bracketing_falls_back_to_fig1_on_case2() -> None:
-    """On puma-track the direct limit is out of the TPBVP's reach (base drive): Fig. 1 runs."""
+def test_direct_bracketing_walks_down_on_case2() -> None:
+    """On puma-track the direct limit is out of the TPBVP's reach (the base drive).
+
+    The search walks down Fig. 1's grid from the direct limit in doubling steps while the
+    probes converge and fail the base-drive check, then bisects: the plain result again.
+    """
     res = max_payload(maxload.load_task("puma-track"), bracketing="direct")
-    assert res.success and res.payload == PLAIN_CASE2
-    assert res.history[0].outcome == BASE_OVER and res.history[0].value > 18.0
-    assert res.history[1].value == 2.0 and res.history[1].feasible  # then m_p,min
+    assert res.success and res.payload == PLAIN_CASE2 and res.verification.passed
+    first = res.history[0]
+    assert first.outcome == BASE_OVER and first.value > 18.0
+    scouts = [p for p in res.history if p.attempts[0]["strategy"] == "direct guess"]
+    assert [p.outcome for p in scouts[:-1]] == [BASE_OVER] * (len(scouts) - 1)
+    assert scouts[-1].feasible and scouts[-1].value < PLAIN_CASE2
+    # 2, 4, 8, ... grid steps (h = 0.125 kg) below the first probe
+    steps = [(first.value - p.value) / 0.125 for p in scouts[1:]]
+    np.testing.assert_allclose(steps, 2.0 ** np.arange(1, len(scouts)))
+    assert all(a["strategy"] != "cold start" for p in res.history for a in p.attempts)
+    # the bracket's upper end failed from the reported solution
+    top = [p for p in res.history if p.value == res.bracket[1]]
+    assert top[-1].warm_start == res.payload and top[-1].outcome == BASE_OVER
 
 
 def test_bracketing_arguments(case1: maxload.Task) -> None:

@@ -755,8 +755,9 @@ def max_payload(
         from the direct solution at that payload; when it is feasible, the next
         grid point is above the bound, so it is infeasible by proof and is
         not solved, and the bracket is the one Fig. 1 finds whenever the two
-        methods agree.  When that first probe fails, the Fig. 1 search runs
-        from m_p,min, with the failure as its first upper end.
+        methods agree.  When that first probe fails, lower grid points are
+        probed (see :func:`_direct_bracket`) and Fig. 1 continues from the
+        first feasible one, or runs from m_p,min.
 
     Returns
     -------
@@ -799,7 +800,11 @@ def max_payload(
             )
 
     def probe_at(
-        mp: float, resumed: bool = False, confirm: bool = False, first: str = "warm start"
+        mp: float,
+        resumed: bool = False,
+        confirm: bool = False,
+        first: str = "warm start",
+        scout: bool = False,
     ) -> bool:
         nonlocal best, best_sol, best_ver
         ws = None if best_sol is None and best is None else best
@@ -832,6 +837,7 @@ def max_payload(
             # failure farther up only halves the jump (Fig. 1); if it ends up bounding the
             # bracket it is confirmed from the best solution, with retries, before it counts.
             near = best is None or mp - best < 2.0 * e - 1e-9 or confirm or resumed
+            near = near and not scout  # direct bracketing's way down: confirmed later
             p, sol, ver = evaluate_probe(
                 task,
                 mp,
@@ -862,7 +868,7 @@ def max_payload(
     status = 0
     hinted = False
     if bracketing == "direct" and not static_shortfalls(task, mp_min):
-        hinted = _direct_bracket(task, direct, mp_min, jump, e, mp_max, probe_at)
+        hinted = _direct_bracket(task, direct, mp_min, jump, e, mp_max, probe_at, probes)
     if hinted:
         pass
     elif static_shortfalls(task, mp_min) or not probe_at(mp_min):
@@ -887,7 +893,10 @@ def max_payload(
     mp = mp_min if best is None else best
     first_jump = jump
     if hinted:
+        # bisection on Fig. 1's grid between the best and the lowest failure above it
         jump = _grid_step(jump, e)
+        while 2.0 * jump < fail() - best:
+            jump *= 2.0
         if best >= mp_max:
             status = 2
     regrow = False
@@ -964,12 +973,17 @@ def _direct_bracket(
     e: float,
     mp_max: float,
     probe_at: Callable[..., bool],
+    probes: list[Probe],
 ) -> bool:
     """The direct-bracketing start of :func:`max_payload`; True when it found the bracket.
 
     Probes the largest point of Fig. 1's final grid below the direct proof bound
     (from the direct solution there), and, when that is feasible, records the
-    next grid point as infeasible by proof.
+    next grid point as infeasible by proof.  When it is not, grid points 2, 4,
+    8, ... steps lower are probed until one is feasible; the Fig. 1 loop then
+    continues from it, between it and the lowest failure above (False when
+    none down to m_p,min is feasible, or a probe does not converge from the direct
+    guess: Fig. 1 then starts at m_p,min).
     """
     if direct.update() is None:
         return False
@@ -987,12 +1001,23 @@ def _direct_bracket(
         direct.bound,
         trial,
     )
-    if not probe_at(trial, first="direct guess"):
-        return False
-    above = round(trial + h, 10)
-    if above <= mp_max and above > direct.bound:
-        probe_at(above, first="proof")
-    return True
+    # Each probe here from the direct solution at its payload and without retries: a failure
+    # only sends the search lower, and the one that ends up bounding the bracket is
+    # confirmed from the best solution, with retries, by the Fig. 1 loop that takes over.
+    if probe_at(trial, first="direct guess", scout=True):
+        above = round(trial + h, 10)
+        if above <= mp_max and above > direct.bound:
+            probe_at(above, first="proof")
+        return True
+    # Down from the direct limit in doubling steps of the grid, as long as the failures are
+    # converged motions that fail a check (the base drive): a probe that does not converge
+    # from the direct guess says the guess is poor, not where the limit is.
+    step = 2
+    while k - step >= 1 and probes[-1].outcome in (BASE_OVER, VERIFICATION_FAILED):
+        if probe_at(round(mp_min + (k - step) * h, 10), first="direct guess", scout=True):
+            return True
+        step *= 2
+    return False
 
 
 def _certify(
