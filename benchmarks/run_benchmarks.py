@@ -362,6 +362,14 @@ def main(argv: list[str] | None = None) -> int:
                 / searches["wheeled-2link, closed-form model", label]["time"]
             )
             lines.append(f"- {label}: **{ratio:.2f}**")
+        lines += [
+            "",
+            "With direct bracketing most of the search is the direct NLP, which runs on "
+            "Pinocchio in both, and one TPBVP probe: that ratio is near 1 by construction and "
+            "moved between 0.9 and 1.3 over runs of the same code on this machine. The TPBVP "
+            "itself stays slower on Pinocchio (the one-solve table above; the per-node costs "
+            "below).",
+        ]
     if direct:
         lines += [
             "",
