@@ -334,7 +334,9 @@ def main(argv: list[str] | None = None) -> int:
             "with a proof (the direct NLP's maximum, solved once when first needed, or a static "
             'shortfall). *Direct bracketing* (`bracketing="direct"`): the direct maximum first, '
             "then one probe on Fig. 1's final payload grid just below it, from the direct "
-            "solution; the grid point above is infeasible by proof. The ratio column is the time "
+            "solution; the grid point above is infeasible by proof (when that first probe fails: "
+            "down the grid in doubling steps while the probes converge, then bisection). The "
+            "ratio column is the time "
             "against the plain search of the same task in the same run.",
             "",
             "| task | search | time | ratio to plain | payload | bracket [kg] | probes | retries "
