@@ -470,6 +470,13 @@ def guess_from_direct(problem: PMPProblem, direct, nodes: int = INITIAL_NODES):
     * ψ₁ from ψ̇₂ = −∂H/∂v (Eq. 30), which is linear in ψ₁: ψ₁ = −ψ̇₂ −
       ∂H/∂v|_{ψ₁=0}, with ψ̇₂ by finite differences on the mesh.
 
+    The alternative, integrating the costate equations backwards along the
+    direct motion (trapezoidal rule, terminal costate fitted to the stationarity
+    condition at the unsaturated nodes), was measured and converged less often
+    (Case 1 at 10 and 23.875 kg: 0 of 2 against 2 of 2; puma-track: 2 of 2 both).
+    The NLP's multipliers are no costates here: the direct method maximises the
+    payload, it does not minimise Eq. 11's cost.
+
     Parameters
     ----------
     problem
