@@ -66,6 +66,11 @@ OPTIMISATION_LOG = [
     '| `bracketing="direct"`: direct limit, then one probe on Fig. 1\'s grid below it '
     "(guess on 41 nodes: 164 took 1.45 s instead of 0.42 s) | — | 1.0–1.2 s (2 probes) | "
     "23.875 kg | 14.875 kg |",
+    "| warm starts coarsened to ≤ 60 nodes instead of 300 (plain Fig. 1, same run: Case 1 "
+    "4.5 → 3.2 s, Case 2 3.7 → 1.9 s; puma-track-w005 13.625 → 13.75 kg and the plain rule "
+    "on wheeled-3link-strong 24.5 → 22.0 kg, robust 29.9 → 30.1 kg: a solver-dependent rule "
+    "moves with the solver's guesses, every result verified) | — | see above | 23.875 kg | "
+    "14.875 kg |",
     "",
 ]
 

@@ -319,13 +319,16 @@ class SolverSettings:
     bound_sensitivity : bool
         Costate equation with the active-bound term (see :mod:`maxload.pmp`).
     warm_nodes : int
-        Warm starts are coarsened to at most this many nodes.
+        Warm starts are coarsened to at most this many nodes.  60 by default:
+        solve_bvp refines a coarse guess where it needs to, and a fine one costs
+        every Newton iteration (Fig. 1 on Case 1: 4.5 s at 300, 3.2 s at 60; on
+        puma-track 3.7 → 1.9 s; the same brackets).
     """
 
     tol: float = 1e-3
     max_nodes: int = 1_000
     bound_sensitivity: bool = True
-    warm_nodes: int = 300
+    warm_nodes: int = 60
 
 
 @dataclass
