@@ -9,22 +9,21 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_reproduce_paper_quick(tmp_path: Path) -> None:
-    out = tmp_path / "R.md"
+def run_example(script: str, *args: str) -> None:
+    """Run ``examples/<script>`` headless with ``args``; it must exit 0."""
     proc = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "examples" / "reproduce_paper.py"),
-            "--quick",
-            "--out",
-            str(out),
-        ],
+        [sys.executable, str(ROOT / "examples" / script), *args],
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
+
+
+def test_reproduce_paper_quick(tmp_path: Path) -> None:
+    out = tmp_path / "R.md"
+    run_example("reproduce_paper.py", "--quick", "--out", str(out))
     text = out.read_text()
     assert "single rigid link" in text and "closed form" in text
     # the table rows carry our numbers next to the closed forms
@@ -33,21 +32,7 @@ def test_reproduce_paper_quick(tmp_path: Path) -> None:
 
 def test_robust_vs_plain_on_the_single_link(tmp_path: Path) -> None:
     out = tmp_path / "cmp.md"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "examples" / "robust_vs_plain.py"),
-            "--tasks",
-            "single-link",
-            "--out",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
+    run_example("robust_vs_plain.py", "--tasks", "single-link", "--out", str(out))
     rows = [line for line in out.read_text().splitlines() if line.startswith("| `single-link`")]
     assert [r.split("|")[2].strip() for r in rows] == [
         "plain Fig. 1",

@@ -975,6 +975,30 @@ def _read_json(path: Path) -> Any:
         raise ResultFileError(f"{path}: corrupt JSON ({exc})") from None
 
 
+def _read_trajectory_npz(
+    path: str | os.PathLike[str], required: Sequence[str], kind: str
+) -> dict[str, np.ndarray]:
+    """The arrays of a trajectory file, with ``required`` among them.
+
+    Raises
+    ------
+    ResultFileError
+        Missing, corrupt, or without one of ``required`` (named as a ``kind``).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ResultFileError(f"{path}: missing (the result has no trajectory file)")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: np.array(data[k]) for k in data.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
+        raise ResultFileError(f"{path}: corrupt trajectory file ({exc})") from None
+    missing = [k for k in required if k not in arrays]
+    if missing:
+        raise ResultFileError(f"{path}: not a {kind} (missing {missing})")
+    return arrays
+
+
 @dataclass
 class SavedTrajectory:
     """A solution read from ``trajectory.npz`` (the same field names as TPBVPResult).
@@ -1024,17 +1048,7 @@ class SavedTrajectory:
         ResultFileError
             Missing, corrupt, or without one of :data:`TRAJECTORY_KEYS`.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise ResultFileError(f"{path}: missing (the result has no trajectory file)")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: np.array(data[k]) for k in data.files}
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-            raise ResultFileError(f"{path}: corrupt trajectory file ({exc})") from None
-        missing = [k for k in TRAJECTORY_KEYS if k not in arrays]
-        if missing:
-            raise ResultFileError(f"{path}: not a maxload trajectory (missing {missing})")
+        arrays = _read_trajectory_npz(path, TRAJECTORY_KEYS, "maxload trajectory")
         known = {f.name for f in dataclasses.fields(cls)}
         kw: dict[str, Any] = {}
         for k, a in arrays.items():
@@ -1098,17 +1112,7 @@ class SavedDirectTrajectory:
         ResultFileError
             Missing, corrupt, or without one of :data:`DIRECT_TRAJECTORY_KEYS`.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise ResultFileError(f"{path}: missing (the result has no trajectory file)")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: np.array(data[k]) for k in data.files}
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
-            raise ResultFileError(f"{path}: corrupt trajectory file ({exc})") from None
-        missing = [k for k in DIRECT_TRAJECTORY_KEYS if k not in arrays]
-        if missing:
-            raise ResultFileError(f"{path}: not a direct-method trajectory (missing {missing})")
+        arrays = _read_trajectory_npz(path, DIRECT_TRAJECTORY_KEYS, "direct-method trajectory")
         known = {f.name for f in dataclasses.fields(cls)}
         kw: dict[str, Any] = {}
         for k, a in arrays.items():
