@@ -49,7 +49,7 @@ import os
 import platform
 import tempfile
 import zipfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
@@ -999,6 +999,26 @@ def _read_trajectory_npz(
     return arrays
 
 
+#: How the scalar and name fields of a saved trajectory are read back from their arrays.
+_SAVED_CONVERSIONS: dict[str, Callable[[np.ndarray], Any]] = {
+    "payload": float,
+    "final_time": float,
+    "nodes": int,
+    "method": str,
+    "arm_joints": lambda a: tuple(str(x) for x in a.tolist()),
+    "base_joints": lambda a: tuple(str(x) for x in a.tolist()),
+}
+
+
+def _saved_fields(cls: type, arrays: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The constructor arguments of a saved-trajectory dataclass from the file's arrays.
+
+    Only the arrays named like a field of ``cls`` are used (the others are the caller's).
+    """
+    known = {f.name for f in dataclasses.fields(cls)}
+    return {k: _SAVED_CONVERSIONS.get(k, lambda x: x)(a) for k, a in arrays.items() if k in known}
+
+
 @dataclass
 class SavedTrajectory:
     """A solution read from ``trajectory.npz`` (the same field names as TPBVPResult).
@@ -1049,16 +1069,8 @@ class SavedTrajectory:
             Missing, corrupt, or without one of :data:`TRAJECTORY_KEYS`.
         """
         arrays = _read_trajectory_npz(path, TRAJECTORY_KEYS, "maxload trajectory")
-        known = {f.name for f in dataclasses.fields(cls)}
-        kw: dict[str, Any] = {}
-        for k, a in arrays.items():
-            if k in ("payload", "final_time"):
-                kw[k] = float(a)
-            elif k in ("arm_joints", "base_joints"):
-                kw[k] = tuple(str(x) for x in a.tolist())
-            elif k in known:
-                kw[k] = a
-        kw["extra"] = {k: a for k, a in arrays.items() if k not in known}
+        kw = _saved_fields(cls, arrays)
+        kw["extra"] = {k: a for k, a in arrays.items() if k not in kw}
         return cls(task_name=task_name, **kw)
 
 
@@ -1113,20 +1125,7 @@ class SavedDirectTrajectory:
             Missing, corrupt, or without one of :data:`DIRECT_TRAJECTORY_KEYS`.
         """
         arrays = _read_trajectory_npz(path, DIRECT_TRAJECTORY_KEYS, "direct-method trajectory")
-        known = {f.name for f in dataclasses.fields(cls)}
-        kw: dict[str, Any] = {}
-        for k, a in arrays.items():
-            if k in ("payload", "final_time"):
-                kw[k] = float(a)
-            elif k == "nodes":
-                kw[k] = int(a)
-            elif k == "method":
-                kw[k] = str(a)
-            elif k in ("arm_joints", "base_joints"):
-                kw[k] = tuple(str(x) for x in a.tolist())
-            elif k in known:
-                kw[k] = a
-        return cls(task_name=task_name, **kw)
+        return cls(task_name=task_name, **_saved_fields(cls, arrays))
 
 
 @dataclass
