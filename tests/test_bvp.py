@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import maxload
-from maxload.bvp import TPBVPResult, initial_guess, solve_tpbvp
+import maxload.bvp as bvp
+from maxload.bvp import TPBVPResult, diverging, initial_guess, solve_tpbvp
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +90,7 @@ def test_nonconvergence_is_a_status_not_an_exception(case1) -> None:
     # far beyond the limit, from a cold start, with few nodes allowed
     r = solve_tpbvp(case1, 200.0, max_nodes=200, continuation=False)
     assert not r.success
-    assert r.status in (1, 2, 3, 4)
+    assert r.status in (1, 2, 3, 4, 6)
     assert isinstance(r.message, str) and r.message
 
 
@@ -115,3 +116,54 @@ def test_unbounded_problem_needs_more_torque(case1) -> None:
     k2 = np.array([6.45, 2.4])[:, None]
     excess = np.maximum(free.u - (k1 - k2 * free.v), (-k1 - k2 * free.v) - free.u)
     assert excess.max() > 0  # 30 kg cannot be carried within the motors' bounds
+
+
+def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
+    """Without the divergence test, _run's own refinement loop is solve_bvp's internal one."""
+    import warnings
+
+    from scipy.integrate import solve_bvp
+
+    for payload in (10.0, 24.0):  # converges; diverges (until max_nodes)
+        prob = case1.problem(payload)
+        t, y = initial_guess(prob)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            ref = solve_bvp(
+                prob.rhs,
+                prob.bc,
+                t,
+                y,
+                fun_jac=prob.jac,
+                bc_jac=prob.bc_jac,
+                tol=1e-3,
+                bc_tol=bvp.BC_TOLERANCE,
+                max_nodes=400,
+            )
+        ours = bvp._run(case1.problem(payload), t, y, 1e-3, 400, divergence_stop=False)
+        assert ours.status == ref.status and ours.niter == ref.niter
+        np.testing.assert_array_equal(ours.x, ref.x)
+        np.testing.assert_array_equal(ours.y, ref.y)
+        np.testing.assert_array_equal(ours.rms_residuals, ref.rms_residuals)
+
+
+def test_divergence_rule() -> None:
+    assert not diverging([0.5])
+    assert diverging([10.0, 150.0])  # above 100 and ×15
+    assert diverging([1.0, 0.5, 10.0, 2e3])  # the last step counts
+    # a run on wheeled-3link-strong went 1.59 → 27 and then converged: not diverging
+    assert not diverging([1.59, 27.0])
+    assert not diverging([30.0, 200.0])  # above 100 but only ×6.7
+    assert not diverging([3e3, 300.0])  # falling
+
+
+def test_diverging_solve_stops_early_with_status_6(case1) -> None:
+    """Case 1 at 26 kg (above its limit) from a cold start: status 6 on a small mesh."""
+    stopped = solve_tpbvp(case1, 26.0, continuation=False)
+    assert not stopped.success and stopped.status == 6
+    assert stopped.message.startswith("Diverging")
+    prob = case1.problem(26.0)
+    t, y = initial_guess(prob)
+    full = bvp._run(prob, t, y, 1e-3, case1.solver.max_nodes, divergence_stop=False)
+    # the same run to the end only triples its mesh until max_nodes and fails anyway
+    assert full.status == 1 and full.x.size > 2 * stopped.nodes

@@ -366,6 +366,26 @@ def test_jac_reuses_the_last_rhs_only_at_the_same_point() -> None:
     assert prob.counters["jac"] == before["jac"] + 2
 
 
+def test_rhs_at_a_recent_point_is_recalled_not_evaluated() -> None:
+    """solve_bvp evaluates its initial guess twice; the second call is answered from memory."""
+    rng = np.random.default_rng(47)
+    prob = load_task("wheeled-2link").problem(payload=3.0)
+    states = [make_state(prob, rng, p) for p in patterns(prob.m)]
+    t = np.array([s[0] for s in states])
+    Y = np.stack([s[1] for s in states], axis=1)
+    f = prob.rhs(t, Y)
+    n = prob.counters["rhs"]
+    again = prob.rhs(t, Y.copy())
+    np.testing.assert_array_equal(again, f)
+    assert prob.counters["rhs"] == n  # recalled
+    again[0, 0] += 1.0  # the caller owns what it gets: the memory is not changed through it
+    np.testing.assert_array_equal(prob.rhs(t, Y), f)
+    Y2 = Y.copy()
+    Y2[4, 1] += 1e-6
+    assert not np.array_equal(prob.rhs(t, Y2), f)
+    assert prob.counters["rhs"] == n + 1  # a changed point is evaluated
+
+
 def psi1_p2_acceleration_term(prob: PMPProblem, t: float, y: np.ndarray) -> np.ndarray:
     """The part of ∂ψ̇₁/∂p₂ that comes from ∂a/∂q depending on u, hence on p₂.
 

@@ -49,8 +49,12 @@ BVP_TOLERANCE = 1e-3
 BC_TOLERANCE = 1e-9
 #: Largest mesh solve_bvp may build [nodes].
 MAX_NODES = 1_000
-#: Nodes of the default initial mesh.
-INITIAL_NODES = 41
+#: Nodes of the default initial mesh (cold starts).  solve_bvp only ever adds nodes, so a
+#: coarse start ends on a smaller mesh: Case 1 at 10 kg ends on 80 nodes from 21 and on 114
+#: from 41 (0.11 s against 0.15 s), at 23.875 kg on 150 against 274.
+INITIAL_NODES = 21
+#: Nodes of a guess built from a direct solution (:func:`guess_from_direct`).
+DIRECT_GUESS_NODES = 41
 #: Factors by which R is raised at the start of a continuation.
 R_CONTINUATION = (1e4, 1e3, 1e2, 1e1, 1.0)
 #: Ways to solve one TPBVP (see :func:`solve_problem`); the robust search (issue 7) retries
@@ -68,6 +72,12 @@ FINE_MAX_NODES_FACTOR = 3
 MIN_INTERVAL = 1e-9
 #: Wall-time limit of one solve_bvp call [s]: past it the call stops with status 5.
 SOLVE_TIME_LIMIT = 60.0
+#: A run is diverging (status 6) when its largest relative residual is above this [1] ...
+#: (10⁵ times solve_bvp's tolerance: runs on wheeled-3link-strong that went up to 27, by ×17,
+#: and then converged were seen; diverging Case 1 probes reach 10²–10⁴ by ×10–10³)
+DIVERGENCE_RESIDUAL = 100.0
+#: ... and has grown by this factor over one mesh refinement [1] (:func:`diverging`).
+DIVERGENCE_GROWTH = 10.0
 
 
 @dataclass
@@ -81,7 +91,8 @@ class TPBVPResult:
     status : int
         solve_bvp's status (0 converged, 1 too many nodes, 2 singular
         Jacobian, 3 tolerance not met), 4 when it converged but Eq. 33 fails,
-        or 5 when the call was stopped by :data:`SOLVE_TIME_LIMIT`.
+        or 5 when the call was stopped by :data:`SOLVE_TIME_LIMIT`, or 6 when it
+        was stopped as diverging (:func:`diverging`).
     message : str
     payload : float [kg]
     final_time : float [s]
@@ -178,8 +189,15 @@ class TPBVPResult:
         }
 
 
-def initial_guess(problem: PMPProblem, nodes: int = INITIAL_NODES) -> tuple[np.ndarray, np.ndarray]:
+def initial_guess(problem: PMPProblem, nodes: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """A rest-to-rest quintic from x₀ to x_f for the states and zero costates (ψ(0) = 0).
+
+    Parameters
+    ----------
+    problem
+        The PMP problem.
+    nodes
+        Uniform mesh nodes [1] (default :data:`INITIAL_NODES`, read at call time).
 
     Returns
     -------
@@ -187,6 +205,7 @@ def initial_guess(problem: PMPProblem, nodes: int = INITIAL_NODES) -> tuple[np.n
     """
     m = problem.m
     tf = problem.final_time
+    nodes = INITIAL_NODES if nodes is None else int(nodes)
     t = np.linspace(0.0, tf, nodes)
     s, ds, _ = quintic(t, tf)
     q0, qf = problem.x0[:m], problem.xf[:m]
@@ -228,6 +247,42 @@ class _Stopped:
         return out.reshape((self.y.shape[0], *t.shape))
 
 
+def _insertions(rms: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """solve_bvp's refinement rule: one node in intervals with tol < r < 100 tol, two above."""
+    return (
+        np.nonzero((rms > tol) & (rms < 100 * tol))[0],
+        np.nonzero(rms >= 100 * tol)[0],
+    )
+
+
+def _refined(x: np.ndarray, insert_1: np.ndarray, insert_2: np.ndarray) -> np.ndarray:
+    """The mesh x with solve_bvp's insertions: midpoints, and thirds (its ``modify_mesh``)."""
+    return np.sort(
+        np.hstack(
+            (
+                x,
+                0.5 * (x[insert_1] + x[insert_1 + 1]),
+                (2 * x[insert_2] + x[insert_2 + 1]) / 3,
+                (x[insert_2] + 2 * x[insert_2 + 1]) / 3,
+            )
+        )
+    )
+
+
+def diverging(residuals: list[float]) -> bool:
+    """Whether a refinement history (largest relative residual per mesh) is diverging.
+
+    True when the last residual is above :data:`DIVERGENCE_RESIDUAL` and at least
+    :data:`DIVERGENCE_GROWTH` times the one before: the Newton iterate is moving
+    away from a solution while solve_bvp splits nearly every interval in three.
+    """
+    return (
+        len(residuals) >= 2
+        and residuals[-1] > DIVERGENCE_RESIDUAL
+        and residuals[-1] >= DIVERGENCE_GROWTH * residuals[-2]
+    )
+
+
 def _run(
     problem: PMPProblem,
     t: np.ndarray,
@@ -236,8 +291,20 @@ def _run(
     max_nodes: int,
     analytic_jacobian: bool = True,
     time_limit: float = SOLVE_TIME_LIMIT,
+    divergence_stop: bool = True,
 ):
-    """One solve_bvp call; stopped with status 5 after ``time_limit`` [s]."""
+    """solve_bvp, one mesh at a time, stopped early when diverging or after ``time_limit`` [s].
+
+    Each solve_bvp call gets ``max_nodes`` equal to its mesh size, so it runs
+    Newton's method on that mesh and returns (status 1) as soon as it would
+    refine; the mesh is then refined here by solve_bvp's own rule
+    (:func:`_insertions`, :func:`_refined`) and the solution's spline
+    interpolated on it, exactly what its internal loop does.  The difference is
+    the divergence test: a run whose residual :func:`diverging` says is
+    diverging stops with status 6 instead of tripling its mesh until
+    ``max_nodes`` (a diverging Case 1 probe: 56 → 166 → 496 nodes, a third of a
+    search's time).  Status 5: stopped by the time limit.
+    """
     deadline = time.perf_counter() + time_limit
 
     def fun(tt, yy):
@@ -245,23 +312,41 @@ def _run(
             raise _TimeLimit
         return problem.rhs(tt, yy)
 
+    kw = dict(
+        fun_jac=problem.jac if analytic_jacobian else None,
+        bc_jac=problem.bc_jac,
+        tol=tol,
+        bc_tol=BC_TOLERANCE,
+    )
+    iterations = 0
+    residuals: list[float] = []
+    t = np.asarray(t, dtype=float)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
-            return solve_bvp(
-                fun,
-                problem.bc,
-                t,
-                y,
-                fun_jac=problem.jac if analytic_jacobian else None,
-                bc_jac=problem.bc_jac,
-                tol=tol,
-                bc_tol=BC_TOLERANCE,
-                max_nodes=max_nodes,
-            )
+            while True:
+                res = solve_bvp(fun, problem.bc, t, y, max_nodes=t.size, **kw)
+                iterations += res.niter
+                res.niter = iterations
+                residuals.append(float(np.max(res.rms_residuals)))
+                if res.status != 1:
+                    return res
+                insert_1, insert_2 = _insertions(res.rms_residuals, tol)
+                if t.size + insert_1.size + 2 * insert_2.size > max_nodes:
+                    return res  # status 1, as solve_bvp's own
+                if divergence_stop and diverging(residuals):
+                    res.status, res.success = 6, False
+                    res.message = (
+                        f"Diverging: the largest relative residual grew from "
+                        f"{residuals[-2]:.3g} to {residuals[-1]:.3g} on {t.size} nodes."
+                    )
+                    log.debug("solve_bvp stopped: %s", res.message)
+                    return res
+                t = _refined(res.x, insert_1, insert_2)
+                y = res.sol(t)
         except _TimeLimit:
             log.info("solve_bvp stopped after %.3g s (time limit)", time_limit)
-            return _Stopped(np.asarray(t, dtype=float), np.asarray(y, dtype=float))
+            return _Stopped(t, np.asarray(y, dtype=float))
 
 
 def coarsen_guess(raw, nodes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -457,7 +542,7 @@ def solve_problem(
     return r_continuation(t, y), attempts
 
 
-def guess_from_direct(problem: PMPProblem, direct, nodes: int = INITIAL_NODES):
+def guess_from_direct(problem: PMPProblem, direct, nodes: int = DIRECT_GUESS_NODES):
     """A TPBVP guess ``(t, y)`` (solver scaling) from a direct solution (issue 7).
 
     States: the direct solution's cubic Hermite interpolant

@@ -216,10 +216,18 @@ class PMPProblem:
         return -k2 * (w_lo + w_up)
 
     def rhs(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """dy/dt at N nodes: t (N,), y (4m, N) → (4m, N)."""
+        """dy/dt at N nodes: t (N,), y (4m, N) → (4m, N).
+
+        A call at exactly the (t, y) of one of the last two is answered from
+        them (solve_bvp evaluates its initial guess twice: a shape check, then
+        the first Newton residual); the counters count evaluations.
+        """
+        t = np.atleast_1d(t)
+        recalled = self._recall(t, y)
+        if recalled is not None:
+            return recalled[1].copy()
         self.counters["rhs"] += 1
         self.counters["rhs_nodes"] += np.size(t)
-        t = np.atleast_1d(t)
         base = self._evaluate(t, y)
         f = self._rhs_from(*base)
         self._recent = [*self._recent[-1:], (t.copy(), np.array(y, dtype=float), base, f)]
