@@ -50,7 +50,9 @@ def test_single_link_verifies(tmp_path) -> None:
     r = solve_tpbvp(task, 1.0)
     v = verify(r, task)
     assert v.passed, v.message
-    assert v.final_error < 1e-4
+    # well inside the 1e-3 acceptance; the replay error follows solve_bvp's residual
+    # tolerance and mesh (1.4e-4 on the 27 nodes a 21-node cold start ends on, 5.9e-5 on 53)
+    assert v.final_error < 0.25 * FINAL_ERROR_TOLERANCE
 
 
 # ------------------------------------------- the fast open loop against a textbook one

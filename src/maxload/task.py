@@ -319,16 +319,17 @@ class SolverSettings:
     bound_sensitivity : bool
         Costate equation with the active-bound term (see :mod:`maxload.pmp`).
     warm_nodes : int
-        Warm starts are coarsened to at most this many nodes.  60 by default:
+        Warm starts are coarsened to at most this many nodes.  30 by default:
         solve_bvp refines a coarse guess where it needs to, and a fine one costs
-        every Newton iteration (Fig. 1 on Case 1: 4.5 s at 300, 3.2 s at 60; on
-        puma-track 3.7 → 1.9 s; the same brackets).
+        every Newton iteration (Fig. 1 on Case 1: 4.5 s at 300, 3.2 s at 60; with
+        the 21-node cold start, 90.7k → 54.1k right-hand-side node evaluations
+        from 60 to 30, on puma-track 49.0k → 39.0k; the same brackets).
     """
 
     tol: float = 1e-3
     max_nodes: int = 1_000
     bound_sensitivity: bool = True
-    warm_nodes: int = 60
+    warm_nodes: int = 30
 
 
 @dataclass
