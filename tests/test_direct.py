@@ -106,6 +106,92 @@ def test_derivatives_match_finite_differences(name: str, method: str) -> None:
     np.testing.assert_allclose(H, H_fd, rtol=0, atol=1e-5 * max(1.0, np.abs(H).max()))
 
 
+def _reference_hessian(prob: DirectTranscription, w: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """∇²(λᵀ g) as a dense (n_w, n_w) matrix, point by point from Robot.rnea_derivatives.
+
+    The library's recipe written out plainly: per point, G(z) = (∂τ/∂z)ᵀ μ with
+    μ = λ_j / K₁; forward differences of G over q and v at the current payload;
+    the (q, a) block from the M rows of the q-differences; the (v, a) and (a, a)
+    blocks zero; the (m_p, z) row G₁ − G₀.
+    """
+    task, m = prob.task, prob.m
+    robot = task.robot
+    mp, q_arm, v_arm, a_arm = prob.unpack(w)
+    qr, vr, ar = task.base_motion(prob.t)
+    copies = []
+    for payload in (0.0, 1.0, max(mp, 0.0)):
+        copy = robot.copy()
+        copy.set_payload(payload)
+        copies.append(copy)
+    rows, arm_v = prob.rows, robot.arm_v
+    mu = lam[prob.n_lin :].reshape(prob.P, prob.n_c) / prob.k1
+    H = np.zeros((prob.n_w, prob.n_w))
+
+    def G(r: maxload.Robot, q: np.ndarray, v: np.ndarray, a: np.ndarray, mu_j) -> np.ndarray:
+        dq, dv, M = r.rnea_derivatives(q, v, a)
+        return np.concatenate([d[np.ix_(rows, arm_v)].T @ mu_j for d in (dq, dv, M)])
+
+    for j in range(prob.P):
+        q, v, a = np.zeros(robot.nq), np.zeros(robot.nv), np.zeros(robot.nv)
+        q[robot.base_q], v[robot.base_v], a[robot.base_v] = qr[..., j], vr[..., j], ar[..., j]
+        q[robot.arm_q], v[robot.arm_v], a[robot.arm_v] = q_arm[:, j], v_arm[:, j], a_arm[:, j]
+        g0, g1 = G(copies[0], q, v, a, mu[j]), G(copies[1], q, v, a, mu[j])
+        gm = g0 + copies[2].payload * (g1 - g0)
+        Hj = np.zeros((3 * m, 3 * m))
+        for k in range(m):
+            for col, x, idx in ((k, q, robot.arm_q[k]), (m + k, v, robot.arm_v[k])):
+                step = 1e-7 * max(1.0, abs(x[idx]))  # maxload.direct.FD_STEP
+                xp = x.copy()
+                xp[idx] += step
+                args = (xp, v, a) if col < m else (q, xp, a)
+                Hj[:, col] = (G(copies[2], *args, mu[j]) - gm) / step
+        Hj[2 * m :, m : 2 * m] = 0.0  # M does not depend on v
+        Hj[:m, 2 * m :] = Hj[2 * m :, :m].T  # (q, a) from the M rows; (a, a) stays 0
+        Hj[: 2 * m, : 2 * m] = 0.5 * (Hj[: 2 * m, : 2 * m] + Hj[: 2 * m, : 2 * m].T)
+        z = np.concatenate([prob.iq[j], prob.iv[j], prob.ia[j]])
+        H[np.ix_(z, z)] = Hj
+        H[0, z] = H[z, 0] = g1 - g0
+    return H
+
+
+@pytest.mark.parametrize(
+    ("name", "method"), [("wheeled-2link", "trapezoidal"), ("puma-track", "hermite-simpson")]
+)
+def test_hessian_matches_a_per_point_reference(name: str, method: str) -> None:
+    """The vectorised Hessian callback against the per-point recipe, on a random point.
+
+    Same finite-difference steps, so the two differ only by the rounding of the
+    products with μ, amplified by 1/step: not at all here (both go through numpy's
+    BLAS), 2e-9 of the largest entry at this point (8e-9 at worst over 120 random
+    ones) when the sums are rounded otherwise (einsum instead of BLAS).  Dropping
+    the symmetrisation of the (q, v) block costs 3e-8 here, a wrong row, column,
+    transpose, payload or cached derivative O(1).  Points with λ = 0 must give exact
+    zeros, and a Jacobian evaluated in between (at this w or another one) must not
+    change the result.
+    """
+    task = maxload.load_task(name)
+    prob = DirectTranscription(task, 6, method)
+    rng = np.random.default_rng(11)
+    w = prob.initial_guess() + 0.3 * rng.standard_normal(prob.n_w)
+    w[0] = 4.0
+    lam = rng.standard_normal(prob.n_g)
+    lam[prob.n_lin + 2 * prob.n_c : prob.n_lin + 3 * prob.n_c] = 0.0  # point 2 inactive
+    vals = prob.hessian(w, lam)
+    H = _dense(prob.hess_rows, prob.hess_cols, vals, (prob.n_w, prob.n_w))
+    H = H + np.triu(H, 1).T
+    ref = _reference_hessian(prob, w, lam)
+    scale = np.abs(ref).max()
+    np.testing.assert_allclose(H, ref, rtol=0, atol=1e-8 * scale)
+    z2 = np.concatenate([prob.iq[2], prob.iv[2], prob.ia[2]])
+    assert not np.any(H[z2]) and not np.any(H[:, z2])
+    # the Jacobian's cached derivatives: used at the same w, ignored at another one
+    prob.jacobian(w)
+    np.testing.assert_array_equal(prob.hessian(w, lam), vals)
+    prob.jacobian(w + 0.01)
+    np.testing.assert_array_equal(prob.hessian(w, lam), vals)
+    assert np.all(prob.hessian(w, np.zeros(prob.n_g)) == 0.0)
+
+
 @pytest.mark.parametrize("method", ["trapezoidal", "hermite-simpson"])
 def test_single_link_matches_closed_form(single: maxload.Task, method: str) -> None:
     closed = (U_MAX * single.final_time**2 / (4 * DTHETA) - I_LINK) / LENGTH**2

@@ -63,6 +63,14 @@ the default: block diagonal per collocation point, 2m extra
 ``computeRNEADerivatives`` calls per point); ``hessian="limited-memory"``
 uses IPOPT's L-BFGS instead (it needs hundreds of iterations on Case 1 where
 the default needs about 20, and does not converge on the single link in 3000).
+The callbacks loop over the collocation points only to call Pinocchio (one
+call per point and perturbation, the outputs copied whole into stacks); the
+cutting, the products with the multipliers, the differences and the
+symmetrisation are vectorised over the points, the 0 kg and 1 kg derivatives of
+the last Jacobian are reused by the Hessian at the same iterate, and CasADi
+hands its buffers over without building DMs (``benchmarks/bench_direct.py``
+times this against the per-point loops and checks that the values are
+unchanged).
 scipy's ``trust-constr`` would also serve, but it is a pure-Python trust-region
 interior point with projected conjugate gradients, much slower on NLPs of a few
 thousand variables; SLSQP factors dense matrices.  CasADi is imported only when
@@ -93,6 +101,7 @@ from maxload.verification import (
 )
 
 if TYPE_CHECKING:
+    from maxload.robot import Robot
     from maxload.task import Task
 
 log = logging.getLogger(__name__)
@@ -371,12 +380,16 @@ class DirectTranscription:
         self.lbg = np.concatenate([np.zeros(self.n_lin), lb.ravel()])
         self.ubg = np.concatenate([np.zeros(self.n_lin), ub.ravel()])
         self._build_sparsity()
-        # flat indices of the (bounded rows × arm columns) blocks of the nv × nv derivatives
+        # flat indices, into a flattened [∂τ/∂q, ∂τ/∂v, M] stack of nv × nv matrices, of the
+        # (bounded rows × arm columns) blocks; M through its upper triangle (all Pinocchio
+        # versions fill that one)
         nv = robot.nv
         r, c = np.meshgrid(self.rows, robot.arm_v, indexing="ij")
-        self._rc = (r * nv + c).ravel()
-        self._rc_sym = (np.minimum(r, c) * nv + np.maximum(r, c)).ravel()
-        self._rc_shape = (self.n_c, m)
+        rc = (r * nv + c).ravel()
+        rc_sym = (np.minimum(r, c) * nv + np.maximum(r, c)).ravel()
+        self._cut = np.concatenate([rc, nv * nv + rc, 2 * nv * nv + rc_sym])
+        # the last jacobian's w[1:] and derivative blocks of the 0 kg and 1 kg copies
+        self._jac_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.n_constraint_evals = 0
         self.n_jacobian_evals = 0
         self.n_hessian_evals = 0
@@ -502,6 +515,10 @@ class DirectTranscription:
 
     # ------------------------------------------------------------ evaluation
     def _configurations(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Full ``(Q (P, nq) [rad, m], V (P, nv) [rad/s, m/s], A (P, nv) [rad/s², m/s²])``.
+
+        The base coordinates come from the prescribed base motion, the arm's from w.
+        """
         Q, V, A = self._Q.copy(), self._V.copy(), self._A.copy()
         Q[:, self._arm_q] = w[self.iq]
         V[:, self._arm_v] = w[self.iv]
@@ -513,18 +530,93 @@ class DirectTranscription:
         if mp != self._mp_robot.payload:
             self._mp_robot.set_payload(mp)
 
+    def _rnea_derivatives(
+        self,
+        robot: Robot,
+        Q: np.ndarray,
+        V: np.ndarray,
+        A: np.ndarray,
+        tau: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The analytic RNEA derivatives of one robot copy at N configurations.
+
+        One ``computeRNEADerivatives`` call per configuration (Pinocchio has no
+        batched derivatives); its three (nv, nv) outputs are copied whole into a
+        stack and cut to the bounded rows × arm columns by one ``np.take``
+        after the loop.
+
+        Parameters
+        ----------
+        robot
+            One of the robot copies (its model and data are used).
+        Q : (N, nq) [rad, m]
+        V : (N, nv) [rad/s, m/s]
+        A : (N, nv) [rad/s², m/s²]
+        tau : (N, nv) or None
+            Filled with τ = RNEA(q, v, a) [N·m or N] when given.
+
+        Returns
+        -------
+        (N, 3, n_c, m) array
+            ``[∂τ/∂q [N·m/rad], ∂τ/∂v [N·m·s/rad], ∂τ/∂a = M [kg·m²]]`` per
+            configuration (bounded rows × arm columns; N or kg·m for base rows).
+        """
+        n, nv = len(Q), self._V.shape[1]
+        full = np.empty((n, 3, nv, nv))
+        model, data = robot.model, robot.data
+        derivatives = pin.computeRNEADerivatives
+        if tau is None:
+            for q, v, a, out in zip(Q, V, A, full, strict=True):
+                out[0], out[1], out[2] = derivatives(model, data, q, v, a)
+        else:
+            live = data.tau
+            if np.shares_memory(live, data.tau):  # the binding hands out views of Data::tau
+                for q, v, a, out, t in zip(Q, V, A, full, tau, strict=True):
+                    out[0], out[1], out[2] = derivatives(model, data, q, v, a)
+                    t[...] = live
+            else:
+                for q, v, a, out, t in zip(Q, V, A, full, tau, strict=True):
+                    out[0], out[1], out[2] = derivatives(model, data, q, v, a)
+                    t[...] = data.tau
+        # np.take, not [:, cut] (which may come out in F order): each (n_c, m) block C-ordered,
+        # so that _contract hands BLAS the strides the per-point products had
+        cut = np.take(full.reshape(n, -1), self._cut, axis=1)
+        return cut.reshape(n, 3, self.n_c, self.m)
+
+    @staticmethod
+    def _contract(d: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """``G = [(∂τ/∂q)ᵀ μ, (∂τ/∂v)ᵀ μ, Mᵀ μ]`` for stacks of derivative blocks.
+
+        Parameters
+        ----------
+        d : (..., 3, n_c, m)
+            Derivative blocks, as :meth:`_rnea_derivatives` returns them.
+        mu : (..., n_c) [1/(N·m) or 1/N]
+            Weights of the constraint rows, broadcast against ``d.shape[:-3]``.
+
+        Returns
+        -------
+        (..., 3m) array
+            The weighted sums over the rows: one BLAS matrix-vector product per
+            block, with the operands and strides of a per-point ``Dᵀ @ μ`` on a
+            C-ordered block, hence rounded as that one is (``einsum`` is not:
+            BLAS fuses multiply and add).
+        """
+        g = np.matmul(d.swapaxes(-1, -2), mu[..., None, :, None])
+        return g.reshape(*g.shape[:-3], 3 * d.shape[-1])
+
     def inverse_dynamics(self, w: np.ndarray) -> np.ndarray:
         """RNEA(q, v, a; m_p) at every collocation point, (P, nv) [N·m or N]."""
         w = np.asarray(w, dtype=float)
         Q, V, A = self._configurations(w)
         r0, r1 = self._robots[0], self._robots[1]
-        tau = np.empty((self.P, self._V.shape[1]))
-        mp = float(w[0])
-        for j in range(self.P):
-            t0 = pin.rnea(r0.model, r0.data, Q[j], V[j], A[j])
-            t1 = pin.rnea(r1.model, r1.data, Q[j], V[j], A[j])
-            tau[j] = t0 + mp * (t1 - t0)
-        return tau
+        t0 = np.empty((self.P, self._V.shape[1]))
+        t1 = np.empty_like(t0)
+        rnea = pin.rnea
+        for q, v, a, x0, x1 in zip(Q, V, A, t0, t1, strict=True):
+            x0[...] = rnea(r0.model, r0.data, q, v, a)
+            x1[...] = rnea(r1.model, r1.data, q, v, a)
+        return t0 + float(w[0]) * (t1 - t0)
 
     def constraints(self, w: np.ndarray) -> np.ndarray:
         """g(w), (n_g,): collocation residuals / h, then (τ + K₂ v) / K₁ per point."""
@@ -537,37 +629,29 @@ class DirectTranscription:
         tau[:, : self.m] += self.k2[: self.m] * w[self.iv]
         return np.concatenate([lin, (tau / self.k1).ravel()])
 
-    def _derivatives(
-        self, model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, a: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """τ[rows], ∂τ/∂q, ∂τ/∂v, ∂τ/∂a = M, each (n_c, m): bounded rows × arm columns."""
-        dq, dv, M = pin.computeRNEADerivatives(model, data, q, v, a)
-        shape = self._rc_shape
-        return (
-            data.tau[self.rows],
-            dq.ravel()[self._rc].reshape(shape),
-            dv.ravel()[self._rc].reshape(shape),
-            M.ravel()[self._rc_sym].reshape(shape),  # Pinocchio fills M's upper triangle
-        )
-
     def jacobian(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(g(w), ∂g/∂w values in the order of ``jac_rows``, ``jac_cols``)."""
+        """(g(w), ∂g/∂w values in the order of ``jac_rows``, ``jac_cols``).
+
+        The derivatives of the 0 kg and 1 kg copies are kept for a
+        :meth:`hessian` call at the same w (IPOPT asks for both at every iterate).
+        """
         self.n_jacobian_evals += 1
         w = np.asarray(w, dtype=float).ravel()
         m, P, n_c = self.m, self.P, self.n_c
         mp = float(w[0])
         Q, V, A = self._configurations(w)
         r0, r1 = self._robots[0], self._robots[1]
+        tau0 = np.empty((P, self._V.shape[1]))
+        tau1 = np.empty_like(tau0)
+        d0 = self._rnea_derivatives(r0, Q, V, A, tau0)
+        d1 = self._rnea_derivatives(r1, Q, V, A, tau1)
+        self._jac_cache = (w[1:].copy(), d0, d1)
+        t0, t1 = tau0[:, self.rows], tau1[:, self.rows]
+        tau = t0 + mp * (t1 - t0)
         blocks = np.empty((P, n_c, 1 + 3 * m))
-        tau = np.empty((P, n_c))
-        for j in range(P):
-            t0, q0, v0, a0 = self._derivatives(r0.model, r0.data, Q[j], V[j], A[j])
-            t1, q1, v1, a1 = self._derivatives(r1.model, r1.data, Q[j], V[j], A[j])
-            tau[j] = t0 + mp * (t1 - t0)
-            blocks[j, :, 0] = t1 - t0
-            blocks[j, :, 1 : 1 + m] = q0 + mp * (q1 - q0)
-            blocks[j, :, 1 + m : 1 + 2 * m] = v0 + mp * (v1 - v0)
-            blocks[j, :, 1 + 2 * m :] = a0 + mp * (a1 - a0)
+        blocks[:, :, 0] = t1 - t0
+        d = d0 + mp * (d1 - d0)  # (P, [q, v, a], n_c, m)
+        blocks[:, :, 1:] = d.transpose(0, 2, 1, 3).reshape(P, n_c, 3 * m)
         idx = np.arange(m)
         blocks[:, idx, 1 + m + idx] += self.k2[:m]
         tau[:, :m] += self.k2[:m] * w[self.iv]
@@ -584,56 +668,58 @@ class DirectTranscription:
         Per point j, with μ = λ_j / K₁ and G(z) = (∂τ/∂z)ᵀ μ (analytic):
         ∂²/∂z² is the forward difference of G over q and v (the a-columns follow
         by symmetry, τ being linear in a), and ∂²/∂m_p∂z = (∂(τ₁ − τ₀)/∂z)ᵀ μ.
+        Points where μ = 0 contribute nothing and cost nothing.  The Pinocchio
+        calls (2 + 2m per point, or 2m when :meth:`jacobian` was last called at
+        the same w) run in one loop; the products with μ, the differences and
+        the symmetrisation are done for all points at once.
         """
         self.n_hessian_evals += 1
         w = np.asarray(w, dtype=float).ravel()
         lam = np.asarray(lam_g, dtype=float).ravel()[self.n_lin :].reshape(self.P, self.n_c)
         mu = lam / self.k1
-        m, P = self.m, self.P
-        mp = float(w[0])
-        self._set_payload(mp)
-        Q, V, A = self._configurations(w)
+        m, P, n_c = self.m, self.P, self.n_c
+        self._set_payload(float(w[0]))
         r0, r1, rm = self._robots
-        cross = np.empty((P, 3 * m))
-        block = np.empty((P, self._hb_i.size))
+        out = np.zeros((P, 3 * m + self._hb_i.size))  # [cross (m_p, z_j) | block (z_j, z_j)]
+        active = np.flatnonzero(np.any(mu, axis=1))
+        n_a = active.size
+        if n_a == 0:
+            return out.ravel()
+        mu = mu[active]
+        Q, V, A = self._configurations(w)
+        Q, V, A = Q[active], V[active], A[active]
+        cache = self._jac_cache
+        if cache is not None and np.array_equal(cache[0], w[1:]):
+            d0, d1 = cache[1][active], cache[2][active]
+        else:
+            d0 = self._rnea_derivatives(r0, Q, V, A)
+            d1 = self._rnea_derivatives(r1, Q, V, A)
+        g0 = self._contract(d0, mu)
+        g1 = self._contract(d1, mu)
+        cross = g1 - g0
+        gm = g0 + rm.payload * cross
+        # perturbed configurations (point, k, [q_k + δ, v_k + δ]) [rad, rad/s]
         arm_q, arm_v = self._arm_q, self._arm_v
-
-        def grad(
-            model: pin.Model,
-            data: pin.Data,
-            q: np.ndarray,
-            v: np.ndarray,
-            a: np.ndarray,
-            mu_j: np.ndarray,
-        ) -> np.ndarray:
-            _, dq, dv, M = self._derivatives(model, data, q, v, a)
-            return np.concatenate([dq.T @ mu_j, dv.T @ mu_j, M.T @ mu_j])
-
-        H = np.empty((3 * m, 3 * m))
-        for j in range(P):
-            mu_j = mu[j]
-            if not np.any(mu_j):
-                cross[j] = 0.0
-                block[j] = 0.0
-                continue
-            q, v, a = Q[j], V[j], A[j]
-            g0 = grad(r0.model, r0.data, q, v, a, mu_j)
-            g1 = grad(r1.model, r1.data, q, v, a, mu_j)
-            cross[j] = g1 - g0
-            gm = g0 + rm.payload * cross[j]
-            for k in range(m):
-                qk = q.copy()
-                dk = FD_STEP * max(1.0, abs(qk[arm_q[k]]))
-                qk[arm_q[k]] += dk
-                H[:, k] = (grad(rm.model, rm.data, qk, v, a, mu_j) - gm) / dk
-                vk = v.copy()
-                dk = FD_STEP * max(1.0, abs(vk[arm_v[k]]))
-                vk[arm_v[k]] += dk
-                H[:, m + k] = (grad(rm.model, rm.data, q, vk, a, mu_j) - gm) / dk
-            H[: 2 * m, 2 * m :] = H[2 * m :, : 2 * m].T
-            H[: 2 * m, : 2 * m] = 0.5 * (H[: 2 * m, : 2 * m] + H[: 2 * m, : 2 * m].T)
-            block[j] = H[self._hb_i, self._hb_j]
-        return np.hstack([cross, block]).ravel()
+        step_q = FD_STEP * np.maximum(1.0, np.abs(Q[:, arm_q]))  # (n_a, m)
+        step_v = FD_STEP * np.maximum(1.0, np.abs(V[:, arm_v]))
+        Qp = np.repeat(Q, 2 * m, axis=0)
+        Vp = np.repeat(V, 2 * m, axis=0)
+        Ap = np.repeat(A, 2 * m, axis=0)
+        k = np.arange(m)
+        Qp.reshape(n_a, m, 2, -1)[:, k, 0, arm_q] += step_q
+        Vp.reshape(n_a, m, 2, -1)[:, k, 1, arm_v] += step_v
+        dp = self._rnea_derivatives(rm, Qp, Vp, Ap).reshape(n_a, m, 2, 3, n_c, m)
+        gp = self._contract(dp, mu[:, None, None, :])  # (n_a, m, 2, 3m)
+        steps = np.stack([step_q, step_v], axis=-1)  # (n_a, m, 2)
+        cols = (gp - gm[:, None, None, :]) / steps[..., None]  # cols[:, k, t] = H[:, t m + k]
+        H = np.empty((n_a, 3 * m, 3 * m))
+        H[:, :, : 2 * m] = cols.transpose(0, 3, 2, 1).reshape(n_a, 3 * m, 2 * m)
+        H[:, : 2 * m, 2 * m :] = H[:, 2 * m :, : 2 * m].transpose(0, 2, 1)
+        S = H[:, : 2 * m, : 2 * m]
+        H[:, : 2 * m, : 2 * m] = 0.5 * (S + S.transpose(0, 2, 1))
+        out[active, : 3 * m] = cross
+        out[active, 3 * m :] = H[:, self._hb_i, self._hb_j]
+        return out.ravel()
 
     def violation(self, w: np.ndarray) -> float:
         """Largest violation of the (scaled) constraints and variable bounds at w."""
@@ -694,6 +780,21 @@ def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
         def eval(self, args: list) -> list:
             arrays = [np.asarray(a.nonzeros(), dtype=float) for a in args]
             return [ca.DM(sp, out) for sp, out in zip(self._outs, self._fn(*arrays), strict=True)]
+
+        def has_eval_buffer(self) -> bool:
+            return True
+
+        def eval_buffer(self, args: list, res: list) -> int:
+            # CasADi's nonzero buffers (memoryviews; None for an empty input or an output
+            # nobody asked for): no DM built from, or read into, Python lists
+            arrays = [
+                np.zeros(sp.nnz()) if a is None else np.frombuffer(a, dtype=float)
+                for sp, a in zip(self._ins, args, strict=True)
+            ]
+            for buf, out in zip(res, self._fn(*arrays), strict=True):
+                if buf is not None:
+                    np.frombuffer(buf, dtype=float)[:] = out
+            return 0
 
     def g_fn(x: np.ndarray) -> list[np.ndarray]:
         return [prob.constraints(x)]
