@@ -140,7 +140,9 @@ def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
                 bc_tol=bvp.BC_TOLERANCE,
                 max_nodes=400,
             )
-        ours = bvp._run(case1.problem(payload), t, y, 1e-3, 400, divergence_stop=False)
+        ours = bvp._run(
+            case1.problem(payload), t, y, 1e-3, 400, divergence_stop=False, tail_split=False
+        )
         assert ours.status == ref.status and ours.niter == ref.niter
         np.testing.assert_array_equal(ours.x, ref.x)
         np.testing.assert_array_equal(ours.y, ref.y)
@@ -149,12 +151,13 @@ def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
 
 def test_divergence_rule() -> None:
     assert not diverging([0.5])
-    assert diverging([10.0, 150.0])  # above 100 and ×15
-    assert diverging([1.0, 0.5, 10.0, 2e3])  # the last step counts
-    # a run on wheeled-3link-strong went 1.59 → 27 and then converged: not diverging
+    assert diverging([16.5, 1.34e3])  # above 1000 and ×81 (Case 1 above its limit)
+    assert diverging([1.0, 0.5, 261.0, 2.83e3])  # the last step counts
+    # runs on wheeled-3link-strong went 1.59 → 27 and 38 → 599 and then converged
     assert not diverging([1.59, 27.0])
-    assert not diverging([30.0, 200.0])  # above 100 but only ×6.7
-    assert not diverging([3e3, 300.0])  # falling
+    assert not diverging([38.4, 599.0])
+    assert not diverging([300.0, 2000.0])  # above 1000 but only ×6.7
+    assert not diverging([3e4, 3e3])  # falling
 
 
 def test_diverging_solve_stops_early_with_status_6(case1) -> None:
@@ -164,6 +167,26 @@ def test_diverging_solve_stops_early_with_status_6(case1) -> None:
     assert stopped.message.startswith("Diverging")
     prob = case1.problem(26.0)
     t, y = initial_guess(prob)
-    full = bvp._run(prob, t, y, 1e-3, case1.solver.max_nodes, divergence_stop=False)
+    full = bvp._run(
+        prob, t, y, 1e-3, case1.solver.max_nodes, divergence_stop=False, tail_split=False
+    )
     # the same run to the end only triples its mesh until max_nodes and fails anyway
     assert full.status == 1 and full.x.size > 2 * stopped.nodes
+
+
+def test_tail_split_takes_fewer_mesh_iterations_to_the_same_tolerance(case1) -> None:
+    """The end-game split (few intervals left above tol): fewer iterations, same optimum."""
+    prob = case1.problem(10.0)
+    t, y = initial_guess(prob)
+    plain = bvp._run(case1.problem(10.0), t, y, 1e-3, 1000, tail_split=False)
+    split = bvp._run(case1.problem(10.0), t, y, 1e-3, 1000)
+    assert plain.status == 0 and split.status == 0
+    assert split.niter < plain.niter
+    assert np.max(split.rms_residuals) <= 1e-3  # solve_bvp's own convergence test
+    np.testing.assert_allclose(split.sol(plain.x)[:4], plain.y[:4], atol=2e-3)
+
+
+def test_split_mesh() -> None:
+    x = np.array([0.0, 1.0, 3.0, 4.0])
+    np.testing.assert_allclose(bvp._split(x, np.array([1]), 4), [0, 1, 1.5, 2, 2.5, 3, 4])
+    np.testing.assert_allclose(bvp._split(x, np.array([0, 2]), 2), [0, 0.5, 1, 3, 3.5, 4])

@@ -159,12 +159,18 @@ def test_solve_is_certified_by_default_and_plain_on_request(solved):
     plain = json.loads(ok(run("solve", TASK, "--plain", "--json")).stdout)
     assert plain["search"]["rule"] == "plain" and plain["search"]["retries"] == 0
     assert plain["search"]["direct_payload"] is None and plain["search"]["certified"] is None
-    assert plain["payload"] == summary(solved)["payload"]  # nothing to overturn here
+    # the plain rule stops at the first solver failure: on the single link its warm starts
+    # near the limit end on singular collocation Jacobians, which the robust search retries
+    assert plain["payload"] <= summary(solved)["payload"]
+    lo, hi = plain["bracket"]
+    assert 0 < hi - lo < 2 * 0.005 and plain["probes"][-1]["outcome"] != "feasible"
     quick = json.loads(ok(run("solve", TASK, "--no-certify", "--json")).stdout)
     assert quick["search"]["rule"] == "robust" and quick["search"]["certified"] is None
-    # direct bracketing: the same bracket in two probes (one solved, one proved)
+    # direct bracketing: the same payload in two probes (one solved, one proved); the upper
+    # ends are Fig. 1 grid points and may differ by the path Fig. 1 took to the limit
     fast = json.loads(ok(run("solve", TASK, "--bracketing", "direct", "--json")).stdout)
-    assert fast["bracket"] == summary(solved)["bracket"] and len(fast["probes"]) == 2
+    assert fast["payload"] == summary(solved)["payload"] and len(fast["probes"]) == 2
+    assert 0 < fast["bracket"][1] - fast["bracket"][0] < 2 * 0.005
     assert fast["probes"][1]["outcome"] == "infeasible" and fast["search"]["bracket_proved"]
 
 

@@ -73,11 +73,17 @@ MIN_INTERVAL = 1e-9
 #: Wall-time limit of one solve_bvp call [s]: past it the call stops with status 5.
 SOLVE_TIME_LIMIT = 60.0
 #: A run is diverging (status 6) when its largest relative residual is above this [1] ...
-#: (10⁵ times solve_bvp's tolerance: runs on wheeled-3link-strong that went up to 27, by ×17,
-#: and then converged were seen; diverging Case 1 probes reach 10²–10⁴ by ×10–10³)
-DIVERGENCE_RESIDUAL = 100.0
+#: (10⁶ times solve_bvp's tolerance: a run on wheeled-3link-strong went 38 → 599, by ×16, and
+#: then converged; the diverging Case 1 probes pass 10³ by ×10–10³ on their way to max_nodes)
+DIVERGENCE_RESIDUAL = 1000.0
 #: ... and has grown by this factor over one mesh refinement [1] (:func:`diverging`).
 DIVERGENCE_GROWTH = 10.0
+#: End-game refinement: when no interval is worse than 100 tol and at most
+#: :data:`TAIL_INTERVALS` are above tol, each of those is split in this many parts [1]
+#: instead of solve_bvp's 2 (module doc) ...
+TAIL_SPLIT = 4
+#: ... [intervals].
+TAIL_INTERVALS = 16
 
 
 @dataclass
@@ -269,6 +275,13 @@ def _refined(x: np.ndarray, insert_1: np.ndarray, insert_2: np.ndarray) -> np.nd
     )
 
 
+def _split(x: np.ndarray, intervals: np.ndarray, parts: int) -> np.ndarray:
+    """The mesh x with each of ``intervals`` split in ``parts`` equal parts."""
+    h = x[intervals + 1] - x[intervals]
+    extra = [x[intervals] + h * (j / parts) for j in range(1, parts)]
+    return np.sort(np.concatenate([x, *extra]))
+
+
 def diverging(residuals: list[float]) -> bool:
     """Whether a refinement history (largest relative residual per mesh) is diverging.
 
@@ -292,6 +305,7 @@ def _run(
     analytic_jacobian: bool = True,
     time_limit: float = SOLVE_TIME_LIMIT,
     divergence_stop: bool = True,
+    tail_split: bool = True,
 ):
     """solve_bvp, one mesh at a time, stopped early when diverging or after ``time_limit`` [s].
 
@@ -299,11 +313,23 @@ def _run(
     Newton's method on that mesh and returns (status 1) as soon as it would
     refine; the mesh is then refined here by solve_bvp's own rule
     (:func:`_insertions`, :func:`_refined`) and the solution's spline
-    interpolated on it, exactly what its internal loop does.  The difference is
-    the divergence test: a run whose residual :func:`diverging` says is
-    diverging stops with status 6 instead of tripling its mesh until
-    ``max_nodes`` (a diverging Case 1 probe: 56 → 166 → 496 nodes, a third of a
-    search's time).  Status 5: stopped by the time limit.
+    interpolated on it, exactly what its internal loop does (with both options
+    off, bit for bit).  Two differences:
+
+    * ``divergence_stop``: a run whose residual :func:`diverging` says is
+      diverging stops with status 6 instead of tripling its mesh until
+      ``max_nodes`` (a diverging Case 1 probe: 56 → 166 → 496 nodes, a third of
+      a search's time).
+    * ``tail_split``: the end game.  Where the torques switch between free and
+      saturated the right-hand side has a kink, and solve_bvp's one node per bad
+      interval takes a mesh iteration per halving there (Case 1 at 10 kg:
+      76 → 77 → 78 → 79 → 80 nodes, a full Newton solve each).  When no interval
+      is above 100 tol and at most :data:`TAIL_INTERVALS` are above tol, each is
+      split in :data:`TAIL_SPLIT` parts instead (Case 1 at 10 kg: 8 → 6 mesh
+      iterations; a Fig. 1 search on Case 1 86 → 64, on puma-track 79 → 55).
+      Convergence is still solve_bvp's: every interval's residual ≤ tol.
+
+    Status 5: stopped by the time limit.
     """
     deadline = time.perf_counter() + time_limit
 
@@ -342,7 +368,11 @@ def _run(
                     )
                     log.debug("solve_bvp stopped: %s", res.message)
                     return res
-                t = _refined(res.x, insert_1, insert_2)
+                tail = tail_split and insert_2.size == 0 and insert_1.size <= TAIL_INTERVALS
+                if tail and t.size + (TAIL_SPLIT - 1) * insert_1.size <= max_nodes:
+                    t = _split(res.x, insert_1, TAIL_SPLIT)
+                else:
+                    t = _refined(res.x, insert_1, insert_2)
                 y = res.sol(t)
         except _TimeLimit:
             log.info("solve_bvp stopped after %.3g s (time limit)", time_limit)
