@@ -233,6 +233,10 @@ class PMPProblem:
         self._recent = [*self._recent[-1:], (t.copy(), np.array(y, dtype=float), base, f)]
         return f
 
+    def forget(self) -> None:
+        """Drop the remembered evaluations (benchmarks time evaluations, not recalls)."""
+        self._recent = []
+
     def _recall(self, t: np.ndarray, y: np.ndarray):
         """The evaluation and right-hand side at exactly (t, y) if one of the last two."""
         for tt, yy, base, f in self._recent:
