@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from itertools import pairwise
-
 import numpy as np
 import pytest
 
@@ -150,7 +148,6 @@ def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
             400,
             divergence_stop=False,
             tail_split=False,
-            midpoint_jacobian=False,
         )
         assert ours.status == ref.status and ours.niter == ref.niter
         np.testing.assert_array_equal(ours.x, ref.x)
@@ -184,7 +181,6 @@ def test_diverging_solve_stops_early_with_status_6(case1) -> None:
         case1.solver.max_nodes,
         divergence_stop=False,
         tail_split=False,
-        midpoint_jacobian=False,
     )
     # the same run to the end only triples its mesh until max_nodes and fails anyway
     assert full.status == 1 and full.x.size > 2 * stopped.nodes
@@ -206,33 +202,3 @@ def test_split_mesh() -> None:
     x = np.array([0.0, 1.0, 3.0, 4.0])
     np.testing.assert_allclose(bvp._split(x, np.array([1]), 4), [0, 1, 1.5, 2, 2.5, 3, 4])
     np.testing.assert_allclose(bvp._split(x, np.array([0, 2]), 2), [0, 0.5, 1, 3, 3.5, 4])
-
-
-def test_midpoint_jacobians_from_the_nodes_change_newton_steps_not_the_solution(case1) -> None:
-    """Mean nodal ∂f/∂y at the midpoints: half the Jacobian evaluations, the same optimum."""
-    evaluated = {"exact": [], "mean": []}
-
-    def counted(prob, key):
-        jac = prob.jac
-
-        def wrapper(t, y):
-            evaluated[key].append(np.size(t))
-            return jac(t, y)
-
-        prob.jac = wrapper
-        return prob
-
-    prob_exact = counted(case1.problem(10.0), "exact")
-    prob_mean = counted(case1.problem(10.0), "mean")
-    t, y = initial_guess(prob_exact)
-    exact = bvp._run(prob_exact, t, y, 1e-3, 1000, midpoint_jacobian=False)
-    mean = bvp._run(prob_mean, t, y, 1e-3, 1000)
-    assert exact.status == 0 and mean.status == 0
-    assert np.max(mean.rms_residuals) <= 1e-3
-    np.testing.assert_allclose(mean.sol(exact.x)[:4], exact.y[:4], atol=2e-3)
-    # exact: nodes (N) and midpoints (N − 1) alternate; mean: the nodes only
-    sizes = evaluated["exact"]
-    assert all(a == b + 1 for a, b in zip(sizes[::2], sizes[1::2], strict=True))
-    means = evaluated["mean"]
-    assert not any(b == a - 1 for a, b in pairwise(means))
-    assert sum(means) < 0.75 * sum(sizes)

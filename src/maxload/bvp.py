@@ -13,14 +13,6 @@ final state); the boundary conditions are met to
 :data:`BC_TOLERANCE` (rad, rad/s).  A result counts as converged when
 solve_bvp reports success *and* the Eq. 33 final-state error is ≤ ε.
 
-Mesh refinement: solve_bvp runs one mesh at a time (:func:`_run`), with its own
-refinement rule, except that a run whose residual is diverging stops (status 6)
-instead of tripling its mesh up to ``max_nodes``, that in the end game the
-last few intervals above tolerance (the torque switches, kinks of the
-right-hand side) are split in four instead of two, and that the Newton
-matrix's midpoint Jacobians are the means of the nodal ones.  Convergence is
-solve_bvp's own test on the final mesh.
-
 Warm starts: pass a previous :class:`TPBVPResult` (or a ``(t, y)`` pair) as
 ``guess``; its mesh and its state–costate trajectory seed the solver.  Without
 a guess the solver starts from a rest-to-rest quintic between the boundary
@@ -92,8 +84,6 @@ DIVERGENCE_GROWTH = 10.0
 TAIL_SPLIT = 4
 #: ... [intervals].
 TAIL_INTERVALS = 16
-#: The Newton matrix's midpoint Jacobians as means of the nodal ones (:func:`_run`).
-MEAN_MIDPOINT_JACOBIAN = True
 
 
 @dataclass
@@ -316,7 +306,6 @@ def _run(
     time_limit: float = SOLVE_TIME_LIMIT,
     divergence_stop: bool = True,
     tail_split: bool = True,
-    midpoint_jacobian: bool | None = None,
 ):
     """solve_bvp, one mesh at a time, stopped early when diverging or after ``time_limit`` [s].
 
@@ -339,13 +328,6 @@ def _run(
       split in :data:`TAIL_SPLIT` parts instead (Case 1 at 10 kg: 8 → 6 mesh
       iterations; a Fig. 1 search on Case 1 86 → 64, on puma-track 79 → 55).
       Convergence is still solve_bvp's: every interval's residual ≤ tol.
-    * ``midpoint_jacobian`` (default :data:`MEAN_MIDPOINT_JACOBIAN`): solve_bvp's
-      Newton matrix needs ∂f/∂y at the nodes and at the interval midpoints; the
-      midpoint one is taken as the mean of
-      its two nodal ones (O(h²) from the exact one away from the torque
-      switches, where ∂f/∂y jumps anyway) instead of 3m more dynamics
-      evaluations per midpoint.  Only Newton's steps change: the residuals and
-      the convergence test stay exact (one Case 1 solve 0.12 → 0.07 s).
 
     Status 5: stopped by the time limit.
     """
@@ -356,25 +338,8 @@ def _run(
             raise _TimeLimit
         return problem.rhs(tt, yy)
 
-    if midpoint_jacobian is None:
-        midpoint_jacobian = MEAN_MIDPOINT_JACOBIAN
-    nodal: list = []  # the (t, ∂f/∂y) of the last Jacobian at mesh nodes
-
-    def fun_jac(tt, yy):
-        # solve_bvp asks for ∂f/∂y at the mesh nodes, then at the midpoints x[:-1] + h/2
-        if midpoint_jacobian and nodal:
-            t_nodes, J_nodes = nodal.pop()
-            if t_nodes.size == tt.size + 1 and np.array_equal(
-                tt, t_nodes[:-1] + 0.5 * np.diff(t_nodes)
-            ):
-                problem.counters["jac"] += 1
-                return 0.5 * (J_nodes[:, :, :-1] + J_nodes[:, :, 1:])
-        J = problem.jac(tt, yy)
-        nodal[:] = [(np.array(tt, dtype=float), J)]
-        return J
-
     kw = dict(
-        fun_jac=fun_jac if analytic_jacobian else None,
+        fun_jac=problem.jac if analytic_jacobian else None,
         bc_jac=problem.bc_jac,
         tol=tol,
         bc_tol=BC_TOLERANCE,
