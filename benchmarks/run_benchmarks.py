@@ -14,12 +14,14 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import math
 import platform
 import pstats
 import statistics
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +73,40 @@ OPTIMISATION_LOG = [
     "on wheeled-3link-strong 24.5 → 22.0 kg, robust 29.9 → 30.1 kg: a solver-dependent rule "
     "moves with the solver's guesses, every result verified) | — | see above | 23.875 kg | "
     "14.875 kg |",
+    "| solve_bvp run one mesh at a time, with its own refinement rule (bit-identical: "
+    "`test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit`), so that a diverging run stops "
+    "(status 6: residual > 1000 and ×10 in one refinement) instead of tripling its mesh up "
+    "to max_nodes; a right-hand side at the point just evaluated is recalled (solve_bvp "
+    "evaluates its guess twice) | — | plain Fig. 1 3.08 → 2.38 s (minimum of 3, interleaved) "
+    "| 23.875 kg | 14.875 kg |",
+    "| cold-start mesh 41 → 21 nodes, warm starts ≤ 30 nodes instead of 60 (RHS node "
+    "evaluations of the plain Case 1 search 90.7k → 54.1k, puma-track 49.0k → 39.0k; "
+    "puma-track-w005 13.75 → 13.625 kg: its 13.75 kg motion now fails the base-drive "
+    "post-check by 0.09–0.15 % of the stall force, inside the collocation tolerance; "
+    "wheeled-3link-strong plain 22.0 → 24.6 kg, robust 30.1 kg both) | 0.133 → 0.111 s | "
+    "see the session table | 23.875 kg | 14.875 kg |",
+    "| direct NLP callbacks: Pinocchio outputs stacked, products with the multipliers "
+    "vectorised over the points, the Jacobian's derivatives reused by the Hessian at the "
+    "same iterate (bit-identical payloads and IPOPT iterations; `benchmarks/bench_direct.py`: "
+    "one solve 305 → 124 ms on Case 1, 456 → 161 ms on puma-track) | — | robust search: the "
+    "proofs' NLP solves | 23.875 kg | 14.875 kg |",
+    "| end game of the mesh refinement: when no interval is above 100 tol and at most 16 "
+    "are above tol, each is split in 4 instead of 2 (the torque switches are kinks of the "
+    "right-hand side: one node per mesh iteration halves them one Newton solve at a time; "
+    "Newton/mesh iterations of a plain search: Case 1 86 → 64, puma-track 79 → 55) | "
+    "0.116 → 0.086 s | plain Fig. 1 1.85 → 1.42 s (minimum of 2–3, interleaved) | 23.875 kg "
+    "| 14.875 kg |",
+    "| *tried, not kept* (one-off prototype measurements): a Gauss–Newton Jacobian (costate "
+    "rows without the second derivatives; free) speeds puma-track's search 1.86 → 1.45 s "
+    "but Case 1's plain search collapses to 9.25 kg, and keeping all but the p₂ columns "
+    "exact still gives 22.875 kg: Newton needs the exact Jacobian here; a secant predictor "
+    "for warm starts (no fewer Newton iterations: 86 → 89); splitting bad intervals in "
+    "⌈√(r/tol)⌉ parts instead of solve_bvp's 2 or 3 (more nodes, slower); a K-copy "
+    "batched Pinocchio model (below); the Newton matrix's midpoint Jacobians as means of "
+    "the nodal ones (interleaved A/B of 5 in `run_benchmarks.py` on 2026-12-15 before it "
+    "was removed: one Case 1 solve 0.100 → 0.093 s and puma-track's search ×0.90, but the "
+    "plain Case 1 search ×1.23, its RHS node evaluations 56k → 108k: Newton converges "
+    "more slowly with the inexact matrix) | — | — | — | — |",
     "",
 ]
 
@@ -200,6 +236,38 @@ def profile_top(fn, n: int = 8) -> str:
     return "\n".join(lines[start : start + n + 1])
 
 
+#: The parts of a search whose cumulative time :func:`search_breakdown` reports:
+#: label → (file name ending, function name).
+SEARCH_PARTS = {
+    "TPBVP solves (solve_bvp)": ("maxload/bvp.py", "solve_tpbvp"),
+    "  of which: reduced dynamics (Pinocchio calls)": ("maxload/dynamics.py", "evaluate"),
+    "  of which: sparse LU of the collocation system": ("", "gstrf"),
+    "open-loop verifications": ("maxload/verification.py", "verify"),
+    "direct NLP (proofs)": ("maxload/direct.py", "max_payload_direct"),
+}
+
+
+def search_breakdown(fn) -> tuple[float, dict]:
+    """Total time of ``fn()`` under cProfile and the cumulative time of :data:`SEARCH_PARTS`."""
+    pr = cProfile.Profile()
+    pr.enable()
+    t0 = time.perf_counter()
+    fn()
+    total = time.perf_counter() - t0
+    pr.disable()
+    stats = pstats.Stats(pr).stats  # (file, line, name) -> (cc, nc, tt, ct, callers)
+    parts = {}
+    for label, (file_end, name) in SEARCH_PARTS.items():
+        cum = [
+            v[3]
+            for (f, _line, fname), v in stats.items()
+            if (fname == name or (fname.startswith("<built-in") and name in fname))
+            and f.endswith(file_end)
+        ]
+        parts[label] = max(cum) if cum else 0.0
+    return total, parts
+
+
 def pinocchio_floor(task, ref, repeats: int, nodes: int = 200) -> dict:
     """Per node: the bare Pinocchio calls of one RHS evaluation against the whole evaluation [s].
 
@@ -227,7 +295,12 @@ def pinocchio_floor(task, ref, repeats: int, nodes: int = 200) -> dict:
             pin.computeRNEADerivatives(model, data, Q[k], V[k], A[k])
 
     out = {}
-    for name, fn in (("pinocchio", bare), ("rhs", lambda: prob.rhs(t, y))):
+
+    def rhs():
+        prob.forget()  # an evaluation, not a recall of the last one
+        prob.rhs(t, y)
+
+    for name, fn in (("pinocchio", bare), ("rhs", rhs)):
         best = np.inf
         for _ in range(max(repeats, 3)):
             t0 = time.perf_counter()
@@ -236,6 +309,189 @@ def pinocchio_floor(task, ref, repeats: int, nodes: int = 200) -> dict:
             best = min(best, (time.perf_counter() - t0) / 20 / nodes)
         out[name] = best
     return out
+
+
+class WorkCounter:
+    """Right-hand-side and Jacobian node evaluations of every PMP problem, while active.
+
+    A deterministic measure of a search's work (the wall times on this machine are noisy):
+    ``rhs`` counts nodes at which the right-hand side was evaluated (recalled points not
+    counted), ``jac`` nodes at which a Jacobian was.
+    """
+
+    def __init__(self) -> None:
+        self.rhs = 0
+        self.jac = 0
+
+    def __enter__(self) -> WorkCounter:
+        from maxload.pmp import PMPProblem
+
+        self._saved = PMPProblem.rhs, PMPProblem.jac
+        rhs, jac = self._saved
+        counter = self
+
+        def counted_rhs(prob, t, y):
+            before = prob.counters["rhs_nodes"]
+            out = rhs(prob, t, y)
+            counter.rhs += prob.counters["rhs_nodes"] - before
+            return out
+
+        def counted_jac(prob, t, y):
+            counter.jac += np.size(t)
+            return jac(prob, t, y)
+
+        PMPProblem.rhs, PMPProblem.jac = counted_rhs, counted_jac
+        return self
+
+    def __exit__(self, *exc) -> None:
+        from maxload.pmp import PMPProblem
+
+        PMPProblem.rhs, PMPProblem.jac = self._saved
+
+
+def ab_variants(run, variants: dict, repeats: int) -> dict:
+    """Interleaved A/B: ``run()`` under each variant's settings, ``repeats`` rounds.
+
+    ``variants`` maps a label to a callable that applies its settings and returns a callable
+    undoing them.  Returns label → dict(time (median) [s], min [s], work, out).
+    """
+    times: dict = {k: [] for k in variants}
+    out: dict = {}
+    for _ in range(repeats):
+        for label, apply in variants.items():
+            undo = apply()
+            try:
+                with WorkCounter() as wc:
+                    t0 = time.perf_counter()
+                    res = run()
+                    times[label].append(time.perf_counter() - t0)
+            finally:
+                undo()
+            out[label] = {"out": res, "rhs": wc.rhs, "jac": wc.jac}
+    for label in variants:
+        out[label]["time"] = statistics.median(times[label])
+        out[label]["min"] = min(times[label])
+    return out
+
+
+def _setting(obj, name: str, value):
+    """A variant that sets ``obj.name = value`` (and its undo)."""
+
+    def apply():
+        old = getattr(obj, name)
+        setattr(obj, name, value)
+        return lambda: setattr(obj, name, old)
+
+    return apply
+
+
+def _nothing():
+    return lambda: None
+
+
+def session_ab(repeats: int) -> list[str]:
+    """This session's changes (issue 5), each against its own baseline in the same run."""
+    import dataclasses
+
+    import maxload.bvp as bvp
+
+    lines = [
+        "## This session's changes, each against its own baseline (interleaved runs)",
+        "",
+        "*Work*: right-hand-side / Jacobian node evaluations of the whole run (deterministic; "
+        "the times are medians of interleaved runs, noisy on this machine).",
+        "",
+        "| change | task | run | baseline | changed | ratio | work before → after | "
+        "payload before → after |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+
+    def row(change, task_name, what, res, base, new, fmt):
+        b, n = res[base], res[new]
+        lines.append(
+            f"| {change} | {task_name} | {what} | {b['time']:.3f} s | {n['time']:.3f} s | "
+            f"{n['time'] / b['time']:.2f} | {b['rhs'] // 1000}k / {b['jac'] // 1000}k → "
+            f"{n['rhs'] // 1000}k / {n['jac'] // 1000}k | {fmt(b['out'])} → {fmt(n['out'])} |"
+        )
+
+    def payload(r):
+        return f"{r.payload:.4g} kg"
+
+    def nodes(r):
+        return f"{r.nodes} nodes"
+
+    # 1. divergence stop (status 6) against solve_bvp refining until max_nodes
+    off = _setting(bvp, "DIVERGENCE_RESIDUAL", math.inf)
+    for name in ("wheeled-2link", "puma-track"):
+        task = maxload.load_task(name)
+        for what, kw in (("plain Fig. 1", {"robust": False}), ("robust (default)", {})):
+            res = ab_variants(
+                lambda task=task, kw=kw: maxload.max_payload(task, **kw),
+                {"off": off, "on": _nothing},
+                repeats,
+            )
+            row("stop diverging runs (status 6)", name, what, res, "off", "on", payload)
+    # 1b. the end-game split against solve_bvp's one node per bad interval
+    for name in ("wheeled-2link", "puma-track"):
+        task = maxload.load_task(name)
+        for what, kw in (("plain Fig. 1", {"robust": False}), ("robust (default)", {})):
+            res = ab_variants(
+                lambda task=task, kw=kw: maxload.max_payload(task, **kw),
+                {"off": _setting(bvp, "TAIL_INTERVALS", 0), "on": _nothing},
+                repeats,
+            )
+            row(
+                "end-game split of the last bad intervals in 4",
+                name,
+                what,
+                res,
+                "off",
+                "on",
+                payload,
+            )
+    res = ab_variants(
+        lambda: solve_tpbvp(maxload.load_task("wheeled-2link"), 10.0),
+        {"off": _setting(bvp, "TAIL_INTERVALS", 0), "on": _nothing},
+        repeats,
+    )
+    row(
+        "end-game split of the last bad intervals in 4",
+        "wheeled-2link",
+        "one solve, 10 kg",
+        res,
+        "off",
+        "on",
+        nodes,
+    )
+    # 2. cold-start mesh: 41 → 21 nodes
+    case1 = maxload.load_task("wheeled-2link")
+    for mp in (10.0, 23.875):
+        res = ab_variants(
+            lambda mp=mp: solve_tpbvp(case1, mp),
+            {"41": _setting(bvp, "INITIAL_NODES", 41), "21": _nothing},
+            repeats,
+        )
+        row(
+            "cold-start mesh 41 → 21 nodes",
+            "wheeled-2link",
+            f"one solve, {mp:g} kg",
+            res,
+            "41",
+            "21",
+            nodes,
+        )
+    # 3. warm starts coarsened to 30 nodes instead of 60
+    for name in ("wheeled-2link", "puma-track"):
+        task = maxload.load_task(name)
+        t60 = dataclasses.replace(task, solver=dataclasses.replace(task.solver, warm_nodes=60))
+        holder = types.SimpleNamespace(task=task)
+        res = ab_variants(
+            lambda holder=holder: maxload.max_payload(holder.task, robust=False),
+            {"60": _setting(holder, "task", t60), "30": _nothing},
+            repeats,
+        )
+        row("warm starts ≤ 30 nodes instead of 60", name, "plain Fig. 1", res, "60", "30", payload)
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -299,12 +555,15 @@ def main(argv: list[str] | None = None) -> int:
         for target, pr in ((mesh, prob), (mesh_closed, prob_closed)):
             t0 = time.perf_counter()
             for _ in range(rep):
-                # rhs then jac at the same points, as solve_bvp calls them
+                # rhs then jac at the same points, as solve_bvp calls them (jac recalls
+                # the rhs evaluation; the one before is forgotten, so rhs evaluates)
+                pr.forget()
                 pr.rhs(tt, yy)
                 pr.jac(tt, yy)
             target[nodes] = (time.perf_counter() - t0) / rep
 
     prof = profile_top(lambda: solve_tpbvp(case1, 10.0))
+    breakdown = None if args.quick else search_breakdown(lambda: maxload.max_payload(case1))
     floor = pinocchio_floor(case1, ref, rep)
 
     base = rows["case1 solve, fun_jac=None"]["time"]
@@ -371,11 +630,15 @@ def main(argv: list[str] | None = None) -> int:
             lines.append(f"- {label}: **{ratio:.2f}**")
         lines += [
             "",
-            "With direct bracketing most of the search is the direct NLP, which runs on "
-            "Pinocchio in both, and one TPBVP probe: that ratio is near 1 by construction and "
-            "moved between 0.9 and 1.3 over runs of the same code on this machine. The TPBVP "
-            "itself stays slower on Pinocchio (the one-solve table above; the per-node costs "
-            "below).",
+            "Both run the same solver and search code on the same meshes, so the ratio is "
+            "that of the dynamics evaluations (the per-node table below) diluted by what the "
+            "two share: solve_bvp's own work, the verifications (whose control law calls "
+            "Pinocchio's CRBA in both) and, in the robust searches, the direct NLP's proofs "
+            "(Pinocchio in both). With direct bracketing the search is the direct NLP and one "
+            "TPBVP probe from its solution. The TPBVP stays slower on Pinocchio (the one-solve "
+            "table above): the smaller meshes of this session brought the plain search's "
+            "ratio from 2.03 to the figure above, because at 50 nodes the two models cost the "
+            "same per evaluation and at 800 nodes Pinocchio costs ~6×.",
         ]
     if direct:
         lines += [
@@ -452,25 +715,43 @@ def main(argv: list[str] | None = None) -> int:
             at += 2
     lines += ["", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {'yes' if c else 'no'} |" for a, b, c in tgt]
+    if not args.quick:
+        lines += ["", *session_ab(rep)]
     lines += ["", *OPTIMISATION_LOG]
     c100, c800 = mesh[100] / mesh_closed[100], mesh[800] / mesh_closed[800]
+    lines += ["", "## Largest remaining cost", ""]
+    if breakdown is not None:
+        total, parts = breakdown
+        lines += [
+            f"Where the default Case 1 search (`max_payload`, robust) spends its time, from "
+            f"one run under cProfile ({total:.2f} s with the profiler's overhead; cumulative "
+            "times, the indented rows are parts of the TPBVP solves):",
+            "",
+            "| part | time | share |",
+            "|---|---|---|",
+        ]
+        lines += [f"| {k} | {v:.2f} s | {100 * v / total:.0f} % |" for k, v in parts.items()]
+        lines.append("")
     lines += [
-        "",
-        "## Largest remaining cost",
-        "",
-        "The per-node Pinocchio calls of `ReducedDynamics.evaluate`: one RHS evaluation on "
+        "The largest single cost is the per-node Pinocchio calls of "
+        "`ReducedDynamics.evaluate`: one RHS evaluation on "
         f"200 Case 1 nodes costs {1e6 * floor['rhs']:.1f} µs per node, of which "
         f"{1e6 * floor['pinocchio']:.1f} µs ({100 * floor['pinocchio'] / floor['rhs']:.0f} %) "
         "are the three C++ calls alone (RNEA, CRBA, RNEA derivatives), made one node at a "
         "time from Python. The Python wheel has no batched CRBA or RNEA derivatives (only "
         "`rneaInParallel`/`abaInParallel`) and no second-order derivatives, so the Jacobian "
-        "takes 2m + 1 such evaluations per node (q and v columns by differences, the p₂ columns "
-        "re-using M and τ₀, the v columns re-using M) — the profile below shows `evaluate` "
-        "owning most of a solve. The closed-form model evaluates a whole mesh in a few array "
+        "takes 3m such evaluations per node (q and v columns by differences, the p₂ columns "
+        "re-using M and τ₀, the v columns re-using M). Batching K nodes into one call, through "
+        "a Pinocchio model holding K copies of the robot as separate trees (bit-identical "
+        "results), was built and measured on 2026-12-14 and not kept: the bare calls go from "
+        "6.5 to 5.3 µs per node at K = 16, but cutting the per-node blocks out of the dense "
+        "(K·n_v)² outputs eats it (Case 1 RHS 6.3 → 5.5 µs per node at K = 8 and 7.1 at "
+        "K = 16, Jacobian 38 → 35 and 44; the plain Case 1 search 1.80 → 1.92 s, minimum of "
+        "4 interleaved): the C++ work itself, not the call overhead, is most of the cost. "
+        "The closed-form model evaluates a whole mesh in a few array "
         f"operations: per node it is {c100:.1f}× cheaper at 100 nodes and {c800:.1f}× at 800, "
         "and that difference is what the search ratios above measure. Closing it needs a "
-        "batched or code-generated Pinocchio (e.g. `pinocchio.casadi`, absent from the PyPI "
-        "wheel), not more Python.",
+        "code-generated Pinocchio (e.g. `pinocchio.casadi`, absent from the PyPI wheel).",
         "",
         "## Profile of one Case 1 solve (cProfile, by own time)",
         "",
