@@ -345,13 +345,17 @@ def test_jac_vectorised_over_nodes(problems) -> None:
         np.testing.assert_allclose(J[:, :, k], prob.jac(np.array([tk]), y[:, None])[:, :, 0])
 
 
-def test_jac_reuses_the_last_rhs_only_at_the_same_point() -> None:
-    """jac after rhs at the same (t, y) recalls that evaluation; the numbers are unchanged."""
-    rng = np.random.default_rng(46)
+def case1_nodes(seed: int) -> tuple[PMPProblem, np.ndarray, np.ndarray]:
+    """A fresh Case 1 problem at 3 kg and random nodes (t, Y) over the saturation patterns."""
+    rng = np.random.default_rng(seed)
     prob = load_task("wheeled-2link").problem(payload=3.0)
     states = [make_state(prob, rng, p) for p in patterns(prob.m)]
-    t = np.array([s[0] for s in states])
-    Y = np.stack([s[1] for s in states], axis=1)
+    return prob, np.array([s[0] for s in states]), np.stack([s[1] for s in states], axis=1)
+
+
+def test_jac_reuses_the_last_rhs_only_at_the_same_point() -> None:
+    """jac after rhs at the same (t, y) recalls that evaluation; the numbers are unchanged."""
+    prob, t, Y = case1_nodes(46)
     fresh = load_task("wheeled-2link").problem(payload=3.0).jac(t, Y)  # nothing to recall
     f = prob.rhs(t, Y)
     before = dict(prob.counters)
@@ -368,11 +372,7 @@ def test_jac_reuses_the_last_rhs_only_at_the_same_point() -> None:
 
 def test_rhs_at_a_recent_point_is_recalled_not_evaluated() -> None:
     """solve_bvp evaluates its initial guess twice; the second call is answered from memory."""
-    rng = np.random.default_rng(47)
-    prob = load_task("wheeled-2link").problem(payload=3.0)
-    states = [make_state(prob, rng, p) for p in patterns(prob.m)]
-    t = np.array([s[0] for s in states])
-    Y = np.stack([s[1] for s in states], axis=1)
+    prob, t, Y = case1_nodes(47)
     f = prob.rhs(t, Y)
     n = prob.counters["rhs"]
     again = prob.rhs(t, Y.copy())
