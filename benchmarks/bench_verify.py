@@ -25,8 +25,9 @@ import pinocchio as pin
 from scipy.integrate import solve_ivp
 
 import maxload
-from maxload.bvp import TPBVPResult, solve_tpbvp
-from maxload.redundancy import DifferentialDrive, QuinticTrack, quintic
+from maxload.base_motion import DifferentialDrive, QuinticTrack, quintic
+from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
+from maxload.indirect.pmp import build_problem
 from maxload.verification import (
     BOUND_TOLERANCE,
     FINAL_ERROR_TOLERANCE,
@@ -121,7 +122,7 @@ def _old_rhs(task, problem, result: TPBVPResult):
 
 
 def _old_solution_control(task, result: TPBVPResult, t: np.ndarray) -> np.ndarray:
-    problem = task.problem(result.payload, final_time=result.final_time)
+    problem = build_problem(task, result.payload, final_time=result.final_time)
     m = problem.m
     y = result.raw.sol(np.atleast_1d(t))
     law: list = []
@@ -139,7 +140,7 @@ def _old_solution_control(task, result: TPBVPResult, t: np.ndarray) -> np.ndarra
 def old_verify(result: TPBVPResult, task, grid_points: int = 2001) -> Verification:
     """``maxload.verification.verify`` before issue 5."""
     tf = result.final_time
-    problem = task.problem(result.payload, final_time=tf)
+    problem = build_problem(task, result.payload, final_time=tf)
     dyn = problem.dynamics
     m = problem.m
     grid = np.linspace(0.0, tf, grid_points)
@@ -196,7 +197,7 @@ def differences(a: Verification, b: Verification) -> dict[str, float]:
 
 def rhs_call_cost(task, result: TPBVPResult, repeats: int) -> tuple[float, float, int]:
     """Median cost of one old and one new rhs call on the points an integration visits [s]."""
-    problem = task.problem(result.payload, final_time=result.final_time)
+    problem = build_problem(task, result.payload, final_time=result.final_time)
     points: list[tuple[float, np.ndarray]] = []
     new = open_loop_rhs(task, problem, result)
 

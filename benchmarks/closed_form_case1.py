@@ -5,7 +5,7 @@ Eq. 35 by the Christoffel rule) are derived once with sympy, with their
 derivatives with respect to the arm state, and lambdified to NumPy so that a
 whole mesh is evaluated in a few array operations.  :class:`ClosedFormCase1`
 has the interface of :class:`maxload.dynamics.ReducedDynamics` that
-:class:`maxload.pmp.PMPProblem` and :func:`maxload.verification.verify` use,
+:class:`maxload.indirect.pmp.PMPProblem` and :func:`maxload.verification.verify` use,
 so the same solver and search run on it (see ``run_benchmarks.py``).
 
 This is benchmark code: it hard-codes Table I and the URDF's base data.
@@ -174,26 +174,4 @@ def closed_form_task(task):
     """A copy of the Case 1 task whose dynamics are :class:`ClosedFormCase1`."""
     from dataclasses import replace
 
-    from maxload.pmp import PMPProblem
-
-    closed = replace(task)
-
-    def problem(payload, final_time=None, bounds=True, **options):
-        task.robot.set_payload(payload)
-        tf = task.final_time if final_time is None else float(final_time)
-        motion = task.base_motion if final_time is None else task.base_motion.with_duration(tf)
-        return PMPProblem(
-            ClosedFormCase1(motion, payload),
-            task.actuators if bounds else None,
-            task.W1,
-            task.W2,
-            task.R,
-            task.x0,
-            task.xf,
-            tf,
-            bound_sensitivity=options.pop("bound_sensitivity", task.solver.bound_sensitivity),
-            **options,
-        )
-
-    object.__setattr__(closed, "problem", problem)
-    return closed
+    return replace(task, dynamics=lambda robot, motion, payload: ClosedFormCase1(motion, payload))

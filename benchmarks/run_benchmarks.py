@@ -34,7 +34,8 @@ sys.path.insert(0, str(HERE))
 from closed_form_case1 import ClosedFormCase1, closed_form_task  # noqa: E402
 
 import maxload  # noqa: E402
-from maxload.bvp import solve_tpbvp  # noqa: E402
+from maxload.indirect.bvp import solve_tpbvp  # noqa: E402
+from maxload.indirect.pmp import build_problem  # noqa: E402
 from maxload.task import task_from_dict  # noqa: E402
 
 #: Development log: each optimisation with the Case 1 / Case 2 payloads before and after
@@ -164,9 +165,9 @@ GRAVITY = [0.0, 0.0, 0.0]
 def mounted_tasks(tmp: Path) -> dict:
     """UR5 on a track and Panda on the planar base, with reachable joint boundary conditions."""
     ur5 = tmp / "ur5_track.urdf"
-    maxload.mount("ur5", base="track", save_to=ur5)
+    maxload.model.mount("ur5", base="track", save_to=ur5)
     panda = tmp / "panda_planar.urdf"
-    maxload.mount("panda", base="planar", save_to=panda)
+    maxload.model.mount("panda", base="planar", save_to=panda)
     common = {
         "final_time": 2.0,
         "cost": {},
@@ -277,7 +278,7 @@ def pinocchio_floor(task, ref, repeats: int, nodes: int = 200) -> dict:
     """
     robot = task.robot
     model, data = robot.model, robot.data
-    prob = task.problem(10.0)
+    prob = build_problem(task, 10.0)
     t = np.linspace(0.0, task.final_time, nodes)
     y = ref.raw.sol(t)
     qr, vr, ar = prob.dynamics.base_states(t)
@@ -324,7 +325,7 @@ class WorkCounter:
         self.jac = 0
 
     def __enter__(self) -> WorkCounter:
-        from maxload.pmp import PMPProblem
+        from maxload.indirect.pmp import PMPProblem
 
         self._saved = PMPProblem.rhs, PMPProblem.jac
         rhs, jac = self._saved
@@ -344,7 +345,7 @@ class WorkCounter:
         return self
 
     def __exit__(self, *exc) -> None:
-        from maxload.pmp import PMPProblem
+        from maxload.indirect.pmp import PMPProblem
 
         PMPProblem.rhs, PMPProblem.jac = self._saved
 
@@ -393,7 +394,7 @@ def session_ab(repeats: int) -> list[str]:
     """This session's changes (issue 5), each against its own baseline in the same run."""
     import dataclasses
 
-    import maxload.bvp as bvp
+    import maxload.indirect.bvp as bvp
 
     lines = [
         "## This session's changes, each against its own baseline (interleaved runs)",
@@ -528,7 +529,7 @@ def main(argv: list[str] | None = None) -> int:
 
     direct = {}
     if not args.quick:
-        from maxload.direct import max_payload_direct
+        from maxload.direct.nlp import max_payload_direct
 
         for name in ("wheeled-2link", "puma-track"):
             task = maxload.load_task(name)
@@ -546,8 +547,8 @@ def main(argv: list[str] | None = None) -> int:
     # cost against mesh size: Case 1 solves on fixed meshes (one Newton solve each)
     mesh = {}
     mesh_closed = {}
-    prob = case1.problem(10.0)
-    prob_closed = closed.problem(10.0)
+    prob = build_problem(case1, 10.0)
+    prob_closed = build_problem(closed, 10.0)
     ref = solve_tpbvp(case1, 10.0)
     for nodes in (50, 100, 200, 400, 800):
         tt = np.linspace(0.0, case1.final_time, nodes)

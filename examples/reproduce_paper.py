@@ -28,8 +28,8 @@ import pinocchio as pin
 import scipy
 
 import maxload
-from maxload.bvp import solve_tpbvp
-from maxload.robot import urdf_directory
+from maxload.indirect.bvp import solve_tpbvp
+from maxload.model.robot import urdf_directory
 from maxload.task import task_from_dict
 
 # The paper's reported figures: references to compare with, never inputs.
@@ -116,12 +116,12 @@ def single_link_section() -> list[str]:
 
 def direct_section(runs: dict) -> list[str]:
     """Node convergence of the direct method next to the indirect search (issue: cross-check)."""
-    from maxload.direct import max_payload_direct
+    from maxload.direct.nlp import max_payload_direct
 
     lines = [
         "## Direct-method cross-check (collocation, IPOPT through CasADi)",
         "",
-        "`maxload.direct.max_payload_direct` solves the paper's original problem — maximise "
+        "`maxload.direct.nlp.max_payload_direct` solves the paper's original problem — maximise "
         "m_p subject to the dynamics, the boundary states, every arm actuator's DC-motor bound "
         "and the base drive's bound — as one NLP (trapezoidal collocation; torques bounded at "
         "the nodes). It has no weights W₁, W₂, R.",

@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.actuators`: the DC-motor speed–torque bounds of Eq. 24 and 51.
+"""Tests of :mod:`maxload.model.actuators`: the DC-motor speed–torque bounds of Eq. 24 and 51.
 
 ``U⁺ = K₁ − K₂ q̇``, ``U⁻ = −K₁ − K₂ q̇`` with ``K₂ = τ_s / ω_s``.  Reference
 numbers are the paper's Table III (Case 2) and Eq. 51 (Case 1).
@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from maxload.actuators import DCMotorBounds
 from maxload.errors import InvalidValueError, MaxloadError
+from maxload.model.actuators import DCMotorBounds
 
 # Table III (Case 2): stall torque τ_s [N·m or N], no-load speed ω_s [rad/s or m/s], and the
 # printed k₂ (rounded to two decimals in the paper).

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import maxload
-import maxload.bvp as bvp
-from maxload.bvp import TPBVPResult, diverging, initial_guess, solve_tpbvp
+import maxload.indirect.bvp as bvp
+from maxload.indirect.bvp import TPBVPResult, diverging, initial_guess, solve_tpbvp
+from maxload.indirect.pmp import build_problem
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +46,7 @@ def test_case1_controls_respect_bounds_and_follow_eq32(case1, case1_10kg) -> Non
     on_bound = np.isclose(r.u, r.upper) | np.isclose(r.u, r.lower)
     assert 0.05 < on_bound.mean() < 0.95
     # unsaturated torques equal −R⁻¹ Zᵀ ψ₂ (Eq. 31): check through the problem
-    prob = case1.problem(10.0)
+    prob = build_problem(case1, 10.0)
     ev = prob.dynamics.evaluate(r.t, r.q, r.v, r.u, derivatives=False)
     psi2 = r.costate[2:]
     u_free = -np.linalg.inv(prob.R) @ np.einsum("kji,jk->ik", ev.Z, psi2)
@@ -72,9 +73,9 @@ def test_warm_start_is_cheaper_than_cold(case1, case1_10kg) -> None:
 
 def test_base_force_equals_rnea_base_rows(case1, case1_10kg) -> None:
     r = case1_10kg
-    robot = case1.robot
-    robot.set_payload(10.0)
-    prob = case1.problem(10.0)
+    prob = build_problem(case1, 10.0)
+    robot = prob.dynamics.robot
+    assert robot.payload == 10.0 and case1.robot.payload == 0.0
     ev = prob.dynamics.evaluate(r.t, r.q, r.v, r.u, derivatives=False)
     qr, vr, ar = prob.dynamics.base_states(r.t)
     for k in range(0, r.nodes, max(1, r.nodes // 7)):
@@ -95,7 +96,7 @@ def test_nonconvergence_is_a_status_not_an_exception(case1) -> None:
 
 
 def test_initial_guess_meets_the_boundary_conditions(case1) -> None:
-    prob = case1.problem(5.0)
+    prob = build_problem(case1, 5.0)
     t, y = initial_guess(prob)
     np.testing.assert_allclose(prob.bc(y[:, 0], y[:, -1]), 0.0, atol=1e-12)
     assert t[0] == 0.0 and t[-1] == pytest.approx(1.9)
@@ -125,7 +126,7 @@ def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
     from scipy.integrate import solve_bvp
 
     for payload in (10.0, 24.0):  # converges; diverges (until max_nodes)
-        prob = case1.problem(payload)
+        prob = build_problem(case1, payload)
         t, y = initial_guess(prob)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -141,7 +142,7 @@ def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
                 max_nodes=400,
             )
         ours = bvp._run(
-            case1.problem(payload),
+            build_problem(case1, payload),
             t,
             y,
             1e-3,
@@ -171,7 +172,7 @@ def test_diverging_solve_stops_early_with_status_6(case1) -> None:
     stopped = solve_tpbvp(case1, 26.0, continuation=False)
     assert not stopped.success and stopped.status == 6
     assert stopped.message.startswith("Diverging")
-    prob = case1.problem(26.0)
+    prob = build_problem(case1, 26.0)
     t, y = initial_guess(prob)
     full = bvp._run(
         prob,
@@ -188,10 +189,10 @@ def test_diverging_solve_stops_early_with_status_6(case1) -> None:
 
 def test_tail_split_takes_fewer_mesh_iterations_to_the_same_tolerance(case1) -> None:
     """The end-game split (few intervals left above tol): fewer iterations, same optimum."""
-    prob = case1.problem(10.0)
+    prob = build_problem(case1, 10.0)
     t, y = initial_guess(prob)
-    plain = bvp._run(case1.problem(10.0), t, y, 1e-3, 1000, tail_split=False)
-    split = bvp._run(case1.problem(10.0), t, y, 1e-3, 1000)
+    plain = bvp._run(build_problem(case1, 10.0), t, y, 1e-3, 1000, tail_split=False)
+    split = bvp._run(build_problem(case1, 10.0), t, y, 1e-3, 1000)
     assert plain.status == 0 and split.status == 0
     assert split.niter < plain.niter
     assert np.max(split.rms_residuals) <= 1e-3  # solve_bvp's own convergence test

@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from maxload.cli import STOP_ENV
+from maxload.cli.main import STOP_ENV
 
 TASK = "single-link"
 TIMEOUT = 120  # [s] per command
 SERVER_TIMEOUT = 60  # [s] for `maxload play` to print its URL
-HAVE_VIZ = importlib.util.find_spec("maxload.viz") is not None
+HAVE_VIZ = importlib.util.find_spec("maxload.show.viz") is not None
 #: Maximum payload of the single link, closed form (1/3 kg m² rod, 10 N m, quarter turn in 1 s).
 SINGLE_LINK_PAYLOAD = 10.0 / (4 * math.pi / 2) - 1.0 / 3.0
 #: Direct payload vs the closed form [1].
@@ -313,7 +313,7 @@ def test_demo_writes_everything(tmp_path):
         assert "playback.html" in names and "playback.html" in proc.stdout
 
 
-@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.viz not available")
+@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.show.viz not available")
 def test_html(tmp_path, solved):
     target = tmp_path / "play.html"
     proc = ok(run("html", str(solved), "-o", str(target)))
@@ -321,7 +321,7 @@ def test_html(tmp_path, solved):
     assert target.read_text(encoding="utf-8").lstrip().lower().startswith("<!doctype html")
 
 
-@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.viz not available")
+@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.show.viz not available")
 def test_play_prints_url_and_stops_on_ctrl_c(solved):
     proc = subprocess.Popen(
         [sys.executable, "-m", "maxload.cli", "play", str(solved)],

@@ -1,4 +1,4 @@
-"""Direct transcription (maxload.direct) against closed forms, the indirect search and replays.
+"""Direct transcription (maxload.direct.nlp) against closed forms, the indirect search and replays.
 
 Tolerances, each with its reason:
 
@@ -23,14 +23,13 @@ import numpy as np
 import pytest
 
 import maxload
-from maxload.direct import (
+from maxload.direct.nlp import (
     DirectResult,
     DirectTranscription,
     max_payload_direct,
-    verify_direct,
 )
 from maxload.errors import InvalidValueError
-from maxload.verification import BOUND_TOLERANCE
+from maxload.verification import BOUND_TOLERANCE, verify_direct
 
 # single link: uniform rod m = 1 kg, L = 1 m, I_joint = 1/3 kg m², |u| ≤ 10 N m, quarter turn in 1 s
 I_LINK = 1.0 / 3.0
@@ -120,9 +119,7 @@ def _reference_hessian(prob: DirectTranscription, w: np.ndarray, lam: np.ndarray
     qr, vr, ar = task.base_motion(prob.t)
     copies = []
     for payload in (0.0, 1.0, max(mp, 0.0)):
-        copy = robot.copy()
-        copy.set_payload(payload)
-        copies.append(copy)
+        copies.append(robot.at_payload(payload))
     rows, arm_v = prob.rows, robot.arm_v
     mu = lam[prob.n_lin :].reshape(prob.P, prob.n_c) / prob.k1
     H = np.zeros((prob.n_w, prob.n_w))
@@ -140,7 +137,7 @@ def _reference_hessian(prob: DirectTranscription, w: np.ndarray, lam: np.ndarray
         Hj = np.zeros((3 * m, 3 * m))
         for k in range(m):
             for col, x, idx in ((k, q, robot.arm_q[k]), (m + k, v, robot.arm_v[k])):
-                step = 1e-7 * max(1.0, abs(x[idx]))  # maxload.direct.FD_STEP
+                step = 1e-7 * max(1.0, abs(x[idx]))  # maxload.direct.nlp.FD_STEP
                 xp = x.copy()
                 xp[idx] += step
                 args = (xp, v, a) if col < m else (q, xp, a)

@@ -18,10 +18,10 @@ import pytest
 import sympy as sp
 
 import maxload
+from maxload.base_motion import DifferentialDrive, QuinticTrack
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
-from maxload.redundancy import DifferentialDrive, QuinticTrack
-from maxload.robot import Robot
+from maxload.model.robot import Robot
 
 # Case 1 parameters (§5.1, Table I read literally: I about each link's centre of mass)
 L0 = 0.4
@@ -199,7 +199,7 @@ def test_case1_matches_eq41_44(wheeled: Robot, case1: ReducedDynamics) -> None:
     worst = 0.0
     for _ in range(N_RANDOM):
         mp = rng.uniform(0.0, 30.0)
-        wheeled.set_payload(mp)
+        case1 = ReducedDynamics(wheeled, motion, payload=mp)
         t, q, v, u = random_samples(case1, rng, 1)
         ev = case1.evaluate(t, q, v, u)
         qr, vr, ar = motion(t[0])
@@ -219,7 +219,7 @@ def test_case1_matches_eq41_44(wheeled: Robot, case1: ReducedDynamics) -> None:
 def test_case1_vectorised_matches_eq41_44(wheeled: Robot, case1: ReducedDynamics) -> None:
     rng = np.random.default_rng(44)
     mp = 12.5
-    wheeled.set_payload(mp)
+    case1 = ReducedDynamics(wheeled, case1.base_motion, payload=mp)
     t, q, v, u = random_samples(case1, rng, N_RANDOM)
     ev = case1.evaluate(t, q, v, u)
     assert ev.a.shape == (2, N_RANDOM)
@@ -241,10 +241,8 @@ def test_case1_vectorised_matches_eq41_44(wheeled: Robot, case1: ReducedDynamics
 def test_payload_changes_the_reduced_dynamics(wheeled: Robot, case1: ReducedDynamics) -> None:
     t = np.array([0.9])
     q, v, u = np.array([[0.4], [1.2]]), np.array([[1.0], [-0.5]]), np.array([[3.0], [-1.0]])
-    wheeled.set_payload(0.0)
-    a0 = case1.evaluate(t, q, v, u).a
-    wheeled.set_payload(10.0)
-    a10 = case1.evaluate(t, q, v, u).a
+    a0 = ReducedDynamics(wheeled, case1.base_motion, payload=0.0).evaluate(t, q, v, u).a
+    a10 = ReducedDynamics(wheeled, case1.base_motion, payload=10.0).evaluate(t, q, v, u).a
     assert rel_err(a10, a0) > 0.1
     qr, vr, ar = case1.base_motion(0.9)
     expected = eq44_acceleration(np.r_[qr, q[:, 0]], np.r_[vr, v[:, 0]], ar, u[:, 0], 10.0)
@@ -278,7 +276,7 @@ def test_state_jacobians_match_finite_differences(case: str) -> None:
     rng = np.random.default_rng(1010)
     worst = 0.0
     for _ in range(N_RANDOM):
-        dyn.robot.set_payload(rng.uniform(0.0, 20.0))
+        dyn = ReducedDynamics(dyn.robot, dyn.base_motion, payload=rng.uniform(0.0, 20.0))
         t, q, v, u = random_samples(dyn, rng, 1)
         x = np.concatenate([q[:, 0], v[:, 0]])
         fx_fd, fu_fd = fd_jacobians(dyn, float(t[0]), x, u[:, 0])
@@ -303,10 +301,11 @@ def test_control_jacobian_is_inverse_arm_inertia(case: str) -> None:
         dyn = ReducedDynamics(maxload.load_robot("wheeled-2link"), case1_motion())
     else:
         dyn = puma_with_gravity()
-    robot, m = dyn.robot, dyn.m
+    m = dyn.m
     rng = np.random.default_rng(77)
     for _ in range(N_RANDOM):
-        robot.set_payload(rng.uniform(0.0, 20.0))
+        dyn = ReducedDynamics(dyn.robot, dyn.base_motion, payload=rng.uniform(0.0, 20.0))
+        robot = dyn.robot
         t, q, v, u = random_samples(dyn, rng, 1)
         x = np.concatenate([q[:, 0], v[:, 0]])
         _, fu = dyn.jacobians(float(t[0]), x, u[:, 0])
@@ -319,7 +318,7 @@ def test_control_jacobian_is_inverse_arm_inertia(case: str) -> None:
 
 def test_vectorised_derivatives_match_single_point() -> None:
     dyn = puma_with_gravity()
-    dyn.robot.set_payload(4.0)
+    dyn = ReducedDynamics(dyn.robot, dyn.base_motion, payload=4.0)
     rng = np.random.default_rng(12)
     t, q, v, u = random_samples(dyn, rng, 9)
     ev = dyn.evaluate(t, q, v, u)
@@ -338,8 +337,8 @@ def test_base_force_is_base_rows_of_rnea(case: str) -> None:
         dyn = ReducedDynamics(maxload.load_robot("wheeled-2link"), case1_motion())
     else:
         dyn = puma_with_gravity()
+    dyn = ReducedDynamics(dyn.robot, dyn.base_motion, payload=6.0)
     robot = dyn.robot
-    robot.set_payload(6.0)
     rng = np.random.default_rng(303)
     t, q, v, u = random_samples(dyn, rng, 12)
     ev = dyn.evaluate(t, q, v, u, derivatives=True, base_force=True)
@@ -362,7 +361,7 @@ def test_base_force_case1_from_appendix_first_row(wheeled: Robot, case1) -> None
     of the Appendix's J times q̈.
     """
     mp = 3.0
-    wheeled.set_payload(mp)
+    case1 = ReducedDynamics(wheeled, case1.base_motion, payload=mp)
     t = np.array([0.0])
     q = np.array([[1.554], [1.998]])
     v = np.zeros((2, 1))
@@ -387,7 +386,7 @@ def test_single_point_f_equals_vectorised_evaluate(case: str) -> None:
         dyn = ReducedDynamics(maxload.load_robot("wheeled-2link"), case1_motion())
     else:
         dyn = puma_with_gravity()
-    dyn.robot.set_payload(2.5)
+    dyn = ReducedDynamics(dyn.robot, dyn.base_motion, payload=2.5)
     m = dyn.m
     rng = np.random.default_rng(2)
     t, q, v, u = random_samples(dyn, rng, N_RANDOM)

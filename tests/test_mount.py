@@ -1,4 +1,4 @@
-"""Tests of maxload.mount: any arm URDF on our planar or track base."""
+"""Tests of maxload.model.mount: any arm URDF on our planar or track base."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pinocchio as pin
 import pytest
 
 from maxload.errors import InvalidValueError, RobotFileError, UnknownNameError
-from maxload.mount import BASE_JOINTS, box_inertia, mount
-from maxload.robot import Robot
+from maxload.model.mount import BASE_JOINTS, box_inertia, mount
+from maxload.model.robot import Robot
 
 #: Same-model agreement of mass matrices [kg, kg·m, kg·m²].
 SAME_TOL = 1e-12
@@ -145,14 +145,14 @@ def test_track_moves_tool_along_axis(axis: tuple[float, float, float]) -> None:
     np.testing.assert_allclose(shift, d * unit, atol=POS_TOL)
 
 
-def test_set_payload_on_mounted_robot(ur5_track: Robot) -> None:
+def test_at_payload_on_mounted_robot(ur5_track: Robot) -> None:
     r = ur5_track.copy()
     q = random_q(r, 11)
     M0 = r.mass_matrix(q)
-    r.set_payload(3.0)
+    r = r.at_payload(3.0)
     assert np.abs(r.mass_matrix(q) - M0).max() > 1e-3
     assert min_eig(r, q) > 0.0
-    r.set_payload(0.0)
+    r = r.at_payload(0.0)
     np.testing.assert_allclose(r.mass_matrix(q), M0, rtol=0, atol=SAME_TOL)
 
 

@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.plots`: files, units on every axis, robot drawings, atomic writes.
+"""Tests of :mod:`maxload.show.plots`: files, units on every axis, robot drawings, atomic writes.
 
 The path figures of the wheeled and PUMA robots use made-up trajectories
 (straight lines between the boundary configurations): drawing needs no solve.
@@ -15,8 +15,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from maxload import plots, report
-from maxload.bvp import solve_tpbvp
+from maxload.indirect.bvp import solve_tpbvp
+from maxload.results import report
+from maxload.show import plots
 from maxload.task import load_task
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -178,5 +179,5 @@ def test_failed_figure_write_keeps_old_file(tmp_path, single, monkeypatch):
 
 
 def test_import_is_light():
-    code = "import sys, maxload.plots, maxload.report; sys.exit('matplotlib' in sys.modules)"
+    code = "import sys, maxload.show.plots, maxload.results.report; sys.exit('matplotlib' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parent).returncode == 0

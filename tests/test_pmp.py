@@ -1,7 +1,7 @@
-"""Tests of :mod:`maxload.pmp`: the control law (Eq. 32), the state–costate ODE (Eq. 29–30)
+"""Tests of :mod:`maxload.indirect.pmp`: the control law (Eq. 32), the state–costate ODE (Eq. 29–30)
 and its Jacobian.
 
-Conventions of :class:`maxload.pmp.PMPProblem`: the weights are divided by
+Conventions of :class:`maxload.indirect.pmp.PMPProblem`: the weights are divided by
 ``s = problem.scale = mean(diag R)`` and the costates are ``p = ψ / s``, so the
 scaled Hamiltonian is
 
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from maxload.errors import InvalidValueError
-from maxload.pmp import PMPProblem, smooth_clip, smooth_clip_weights
+from maxload.indirect.pmp import PMPProblem, build_problem, smooth_clip, smooth_clip_weights
 from maxload.task import load_task
 
 TASKS = ("wheeled-2link", "puma-track", "single-link")
@@ -38,7 +38,7 @@ def rel_err(a, b, floor: float = 0.0) -> float:
 
 @pytest.fixture(scope="module")
 def problems() -> dict[str, PMPProblem]:
-    return {name: load_task(name).problem(payload=3.0) for name in TASKS}
+    return {name: build_problem(load_task(name), payload=3.0) for name in TASKS}
 
 
 # ------------------------------------------------------------ independent pieces
@@ -348,7 +348,7 @@ def test_jac_vectorised_over_nodes(problems) -> None:
 def case1_nodes(seed: int) -> tuple[PMPProblem, np.ndarray, np.ndarray]:
     """A fresh Case 1 problem at 3 kg and random nodes (t, Y) over the saturation patterns."""
     rng = np.random.default_rng(seed)
-    prob = load_task("wheeled-2link").problem(payload=3.0)
+    prob = build_problem(load_task("wheeled-2link"), payload=3.0)
     states = [make_state(prob, rng, p) for p in patterns(prob.m)]
     return prob, np.array([s[0] for s in states]), np.stack([s[1] for s in states], axis=1)
 
@@ -356,7 +356,7 @@ def case1_nodes(seed: int) -> tuple[PMPProblem, np.ndarray, np.ndarray]:
 def test_jac_reuses_the_last_rhs_only_at_the_same_point() -> None:
     """jac after rhs at the same (t, y) recalls that evaluation; the numbers are unchanged."""
     prob, t, Y = case1_nodes(46)
-    fresh = load_task("wheeled-2link").problem(payload=3.0).jac(t, Y)  # nothing to recall
+    fresh = build_problem(load_task("wheeled-2link"), payload=3.0).jac(t, Y)  # nothing to recall
     f = prob.rhs(t, Y)
     before = dict(prob.counters)
     np.testing.assert_array_equal(prob.jac(t, Y), fresh)

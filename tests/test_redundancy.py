@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.redundancy`: prescribed base motion and the augmented Jacobian.
+"""Tests of :mod:`maxload.base_motion`: prescribed base motion and the augmented Jacobian.
 
 Paper §2.1 (Eq. 1–6) and §5.1 (Eq. 37–40).  The references are independent of
 the code under test: the quintic's closed-form derivatives, finite differences,
@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 
 import maxload
-from maxload.errors import InvalidValueError, SingularConfigurationError
-from maxload.redundancy import (
+from maxload.base_motion import (
     CallableBaseMotion,
     DifferentialDrive,
     IKBranch,
@@ -30,7 +29,8 @@ from maxload.redundancy import (
     quintic,
     wrap_angle,
 )
-from maxload.robot import Robot
+from maxload.errors import InvalidValueError, SingularConfigurationError
+from maxload.model.robot import Robot
 
 # Case 1 (§5.1)
 CASE1_START = (0.75, 0.2)

@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.report`: result directories, atomic writes, checkpoints, resume.
+"""Tests of :mod:`maxload.results.report`: result directories, atomic writes, checkpoints, resume.
 
 Everything runs in-process on the cheap ``single-link`` task.
 """
@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from maxload import report
-from maxload.bvp import TPBVPResult, solve_tpbvp
 from maxload.errors import ResultFileError
-from maxload.search import Probe, max_payload
+from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
+from maxload.results import report
+from maxload.search.payload import Probe, max_payload
 from maxload.task import load_task
 from maxload.verification import verify
 

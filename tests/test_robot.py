@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.robot` against closed forms of the paper (§5.1, §5.2, Appendix).
+"""Tests of :mod:`maxload.model.robot` against closed forms of the paper (§5.1, §5.2, Appendix).
 
 Every dynamics quantity Pinocchio computes for the bundled robots is checked
 against an independent source: the Appendix's printed mass matrix J (typed in
@@ -21,7 +21,7 @@ import sympy as sp
 
 import maxload
 from maxload.errors import InvalidValueError, MaxloadError, RobotFileError, UnknownNameError
-from maxload.robot import Robot, urdf_directory
+from maxload.model.robot import Robot, urdf_directory
 
 # ----------------------------------------------------------------- parameters
 # Case 1 (§5.1, Table I read literally: I about each link's centre of mass).
@@ -191,7 +191,7 @@ def test_crba_matches_appendix_closed_form(wheeled: Robot) -> None:
     for _ in range(N_RANDOM):
         q = random_q_wheeled(rng)
         mp = rng.uniform(0.0, 30.0)
-        wheeled.set_payload(mp)
+        wheeled = wheeled.at_payload(mp)
         J = appendix_mass_matrix(q, mp)
         M = wheeled.mass_matrix(q)
         assert rel_err(M, J) <= REL_TOL_CLOSED_FORM, (q, mp, M - J)
@@ -200,7 +200,7 @@ def test_crba_matches_appendix_closed_form(wheeled: Robot) -> None:
 def test_crba_matches_appendix_at_zero_and_max_payload(wheeled: Robot) -> None:
     q = np.array([0.75, 0.2, 0.0, 1.554, 1.998])
     for mp in (0.0, 30.0):
-        wheeled.set_payload(mp)
+        wheeled = wheeled.at_payload(mp)
         assert rel_err(wheeled.mass_matrix(q), appendix_mass_matrix(q, mp)) <= 1e-10
 
 
@@ -231,7 +231,7 @@ def test_appendix_typos_would_be_detected(wheeled: Robot) -> None:
     """
     q = np.array([0.3, -0.2, 0.4, 0.5, 0.6])
     mp = 10.0
-    wheeled.set_payload(mp)
+    wheeled = wheeled.at_payload(mp)
     M = wheeled.mass_matrix(q)
     J = appendix_mass_matrix(q, mp)
     printed_j33 = J[2, 2] - mp * L2**2 + mp * L1**2 - I1
@@ -243,7 +243,7 @@ def test_appendix_typos_would_be_detected(wheeled: Robot) -> None:
 def test_gravity_is_zero_in_horizontal_plane(wheeled: Robot) -> None:
     rng = np.random.default_rng(3)
     for _ in range(N_RANDOM):
-        wheeled.set_payload(rng.uniform(0.0, 30.0))
+        wheeled = wheeled.at_payload(rng.uniform(0.0, 30.0))
         np.testing.assert_allclose(wheeled.gravity(random_q_wheeled(rng)), 0.0, atol=1e-12)
 
 
@@ -253,7 +253,7 @@ def test_coriolis_matches_christoffel_closed_form(wheeled: Robot) -> None:
         q = random_q_wheeled(rng)
         v = rng.uniform(-3.0, 3.0, 5)
         mp = rng.uniform(0.0, 30.0)
-        wheeled.set_payload(mp)
+        wheeled = wheeled.at_payload(mp)
         c_ref = np.asarray(SYM_CORIOLIS(q, v, mp), dtype=float).ravel()
         assert np.linalg.norm(c_ref) > 1e-3
         assert rel_err(wheeled.nonlinear_effects(q, v), c_ref) <= REL_TOL_CLOSED_FORM
@@ -291,7 +291,7 @@ def test_rnea_derivatives_match_finite_differences(name: str) -> None:
     assert np.allclose(robot.gravity_vector, [0.0, 0.0, -G0])
     rng = np.random.default_rng(42)
     for _ in range(8):
-        robot.set_payload(rng.uniform(0.0, 30.0))
+        robot = robot.at_payload(rng.uniform(0.0, 30.0))
         q = np.concatenate(
             [rng.uniform(-1.0, 1.0, robot.n_base), rng.uniform(-math.pi, math.pi, robot.n_arm)]
         )
@@ -398,7 +398,7 @@ def test_puma_gravity_holding_torques(puma: Robot) -> None:
 def test_puma_gravity_with_payload(puma: Robot) -> None:
     mp = 2.0
     g0 = puma.gravity(PUMA_Q_INITIAL)
-    puma.set_payload(mp)
+    puma = puma.at_payload(mp)
     g = puma.gravity(PUMA_Q_INITIAL)
     # The payload sits at the tool, 0.5 m along x and 0.5 m up from joint 2: it adds
     # m_p g · 0.5 at joint 2 and nothing at joint 3 (vertical above it).
@@ -414,7 +414,7 @@ def _inertia_params(robot: Robot) -> list[np.ndarray]:
 
 
 @pytest.mark.parametrize("name", ["wheeled-2link", "puma-track"])
-def test_set_payload_is_idempotent_and_reversible(name: str) -> None:
+def test_at_payload_is_idempotent_and_reversible(name: str) -> None:
     robot = maxload.load_robot(name)
     fresh = maxload.load_robot(name)
     rng = np.random.default_rng(6)
@@ -422,10 +422,10 @@ def test_set_payload_is_idempotent_and_reversible(name: str) -> None:
     original = _inertia_params(robot)
     m_orig = robot.mass_matrix(q)
 
-    robot.set_payload(7.5)
+    robot = robot.at_payload(7.5)
     once = _inertia_params(robot)
     m_once = robot.mass_matrix(q)
-    robot.set_payload(7.5)
+    robot = robot.at_payload(7.5)
     twice = _inertia_params(robot)
     m_twice = robot.mass_matrix(q)
     assert robot.payload == 7.5
@@ -434,7 +434,7 @@ def test_set_payload_is_idempotent_and_reversible(name: str) -> None:
     np.testing.assert_allclose(m_once, m_twice, rtol=0, atol=1e-14)
     assert not np.allclose(m_once, m_orig)  # the payload did change something
 
-    robot.set_payload(0.0)
+    robot = robot.at_payload(0.0)
     assert robot.payload == 0.0
     for a, b, c in zip(_inertia_params(robot), original, _inertia_params(fresh), strict=True):
         np.testing.assert_array_equal(a, b)
@@ -449,12 +449,12 @@ def test_payload_adds_point_mass_term(name: str) -> None:
     for _ in range(N_RANDOM):
         q = rng.uniform(-math.pi, math.pi, robot.nq)
         m = rng.uniform(0.5, 15.0)
-        robot.set_payload(0.0)
+        robot = robot.at_payload(0.0)
         m0 = robot.mass_matrix(q)
         Jp = robot.frame_jacobian(q)  # linear Jacobian of the payload point
-        robot.set_payload(m)
+        robot = robot.at_payload(m)
         dm1 = robot.mass_matrix(q) - m0
-        robot.set_payload(2 * m)
+        robot = robot.at_payload(2 * m)
         dm2 = robot.mass_matrix(q) - m0
         point = m * Jp.T @ Jp
         assert rel_err(dm1, point) <= 1e-12
@@ -464,13 +464,13 @@ def test_payload_adds_point_mass_term(name: str) -> None:
 def test_payload_does_not_leak_between_instances() -> None:
     a = maxload.load_robot("wheeled-2link")
     b = maxload.load_robot("wheeled-2link")
-    a.set_payload(10.0)
+    a = a.at_payload(10.0)
     q = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
     np.testing.assert_allclose(b.mass_matrix(q), appendix_mass_matrix(q, 0.0), rtol=1e-12)
     c = a.copy()
     assert c.payload == 10.0
     np.testing.assert_allclose(c.mass_matrix(q), appendix_mass_matrix(q, 10.0), rtol=1e-12)
-    c.set_payload(0.0)
+    c = c.at_payload(0.0)
     np.testing.assert_allclose(c.mass_matrix(q), appendix_mass_matrix(q, 0.0), rtol=1e-12)
     np.testing.assert_allclose(a.mass_matrix(q), appendix_mass_matrix(q, 10.0), rtol=1e-12)
 
@@ -538,7 +538,7 @@ def test_unknown_bundled_robot() -> None:
 def test_bad_payload(wheeled: Robot, mass: object) -> None:
     q = np.array([0.0, 0.0, 0.0, 0.3, 0.4])
     before = wheeled.mass_matrix(q)
-    err = raises_fast(InvalidValueError, wheeled.set_payload, mass)
+    err = raises_fast(InvalidValueError, wheeled.at_payload, mass)
     assert "payload" in str(err)
     assert err.field == "payload"
     assert wheeled.payload == 0.0
@@ -631,7 +631,7 @@ def test_mass_matrix_symmetric_positive_definite(name: str) -> None:
     robot = maxload.load_robot(name)
     rng = np.random.default_rng(8)
     for _ in range(N_RANDOM):
-        robot.set_payload(rng.uniform(0.0, 30.0))
+        robot = robot.at_payload(rng.uniform(0.0, 30.0))
         q = rng.uniform(-math.pi, math.pi, robot.nq)
         M = robot.mass_matrix(q)
         assert M.shape == (robot.nv, robot.nv)

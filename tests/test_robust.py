@@ -10,7 +10,7 @@ certification must name the structural cause of the gap to the direct limit
 
 Tolerances, each with its reason:
 
-* the robust result within :data:`~maxload.search.CERTIFY_GAP` (2 %) of the
+* the robust result within :data:`~maxload.search.payload.CERTIFY_GAP` (2 %) of the
   direct limit: the issue's target (measured: 0.4 % at e = 0.25 kg);
 * the plain result at least 10 % below the direct limit (measured: 19 %);
 * Case 1 and Case 2 robust results ≥ the plain ones minus 1e-9 kg (same
@@ -25,17 +25,19 @@ import numpy as np
 import pytest
 
 import maxload
-from maxload.bvp import (
+from maxload.direct.warm_start import guess_from_direct
+from maxload.errors import InvalidValueError
+from maxload.indirect.bvp import (
     STRATEGIES,
     TPBVPResult,
-    guess_from_direct,
     refine_guess,
+    solution_control,
     solve_problem,
     solve_tpbvp,
 )
-from maxload.errors import InvalidValueError
-from maxload.report import probe_from_dict, probe_to_dict
-from maxload.search import (
+from maxload.indirect.pmp import build_problem
+from maxload.results.report import probe_from_dict, probe_to_dict
+from maxload.search.payload import (
     BASE_OVER,
     CERTIFY_GAP,
     FEASIBLE,
@@ -47,7 +49,6 @@ from maxload.search import (
     infeasibility_proof,
     max_payload,
 )
-from maxload.verification import solution_control
 
 #: Plain Fig. 1 results of the paper's cases (tests/test_search.py, REPRODUCTION.md) [kg].
 PLAIN_CASE1 = 23.875
@@ -224,7 +225,7 @@ def test_guess_from_direct_reconstructs_the_costates(
         def torque(self, t: np.ndarray) -> np.ndarray:
             return solution_control(case1, case1_9kg, t)
 
-    problem = case1.problem(9.0)
+    problem = build_problem(case1, 9.0)
     t, y = guess_from_direct(problem, Trajectory(), nodes=400)
     exact = case1_9kg.raw.sol(t)  # y = [q, v, ψ₁, ψ₂] (solver scaling), m = 2
     u = solution_control(case1, case1_9kg, t)
@@ -256,7 +257,7 @@ def test_bad_strategy_and_time_limit(case1: maxload.Task) -> None:
         solve_tpbvp(case1, 5.0, strategy="bisection")
     with pytest.raises(InvalidValueError, match="retries"):
         evaluate_probe(case1, 5.0, None, retries=("prayer",))
-    res, attempts = solve_problem(case1.problem(5.0), time_limit=1e-9, continuation=False)
+    res, attempts = solve_problem(build_problem(case1, 5.0), time_limit=1e-9, continuation=False)
     assert res.status == 5 and attempts[0]["status"] == 5
 
 

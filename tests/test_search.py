@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import maxload
-from maxload.bvp import solve_tpbvp
-from maxload.search import evaluate_probe, max_payload, min_time
+from maxload.indirect.bvp import solve_tpbvp
+from maxload.search.payload import evaluate_probe, max_payload, min_time
 from maxload.verification import verify
 
 # single link: uniform rod m = 1 kg, L = 1 m, I_joint = 1/3 kg m^2, |u| <= 10 N m, quarter turn

@@ -27,9 +27,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import maxload
+from maxload.base_motion import DifferentialDrive, NoBaseMotion, QuinticTrack
 from maxload.errors import MaxloadError, TaskError, UnknownNameError
-from maxload.redundancy import DifferentialDrive, NoBaseMotion, QuinticTrack
-from maxload.robot import urdf_directory
+from maxload.model.robot import urdf_directory
 from maxload.task import Task, bundled_tasks, load_task, task_from_dict, task_from_toml
 
 BUNDLED = ("wheeled-2link", "puma-track", "puma-track-w005", "puma-track-gravity", "single-link")

@@ -8,8 +8,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import maxload
-from maxload.bvp import solve_tpbvp
-from maxload.redundancy import _cubic_at, quintic
+from maxload.base_motion.paths import _cubic_at, quintic
+from maxload.indirect.bvp import solve_tpbvp
+from maxload.indirect.pmp import build_problem
 from maxload.verification import (
     FINAL_ERROR_TOLERANCE,
     VERIFY_ATOL,
@@ -60,9 +61,9 @@ def _reference_rhs(task, result):
     """ẋ(t, x) of the open-loop simulation written the plain way (vector base-motion path,
     full mass matrix, nonlinear effects, ``np.linalg.solve``, ``np.clip``); also returns
     whether each torque was clipped."""
-    problem = task.problem(result.payload, final_time=result.final_time)
+    problem = build_problem(task, result.payload, final_time=result.final_time)
     motion = problem.dynamics.base_motion
-    robot = task.robot
+    robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     m = problem.m
     arm, base = robot.arm_v, robot.base_v
@@ -129,9 +130,9 @@ def _textbook_final_state(task, result) -> tuple[np.ndarray, np.ndarray]:
     """The open-loop simulation as first written: ``sol(t)``, the base motion once for the
     control and once for the dynamics, ``np.triu`` symmetrisation, ``np.linalg.solve``,
     ``np.clip`` to the bounds' own ``lower``/``upper``; returns (x(t_f), x_f)."""
-    problem = task.problem(result.payload, final_time=result.final_time)
+    problem = build_problem(task, result.payload, final_time=result.final_time)
     motion = problem.dynamics.base_motion
-    robot = task.robot
+    robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     m = problem.m
     ix = np.ix_(robot.arm_v, robot.arm_v)
@@ -183,7 +184,7 @@ def test_verify_matches_textbook_simulation(solved) -> None:
 def test_solution_control_matches_the_dynamics_evaluation(solved) -> None:
     """The node torques equal Eq. 32 on a full ReducedDynamics.evaluate."""
     task, r = solved
-    problem = task.problem(r.payload, final_time=r.final_time)
+    problem = build_problem(task, r.payload, final_time=r.final_time)
     m = problem.m
     t = np.linspace(0.0, r.final_time, 101)
     y = r.raw.sol(t)
@@ -224,7 +225,7 @@ def test_scalar_track_is_the_quintic() -> None:
 def test_scalar_base_motion_matches_vector_path(solved) -> None:
     """The single-time base motion (used per rhs call) agrees with the vectorised one."""
     task, r = solved
-    motion = task.problem(r.payload, final_time=r.final_time).dynamics.base_motion
+    motion = build_problem(task, r.payload, final_time=r.final_time).dynamics.base_motion
     ts = np.linspace(-0.1, r.final_time + 0.1, 97)
     vec = motion(ts)
     for k, t in enumerate(ts):

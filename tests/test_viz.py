@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.viz`: configurations, HTML export, the meshcat server, a real browser.
+"""Tests of :mod:`maxload.show.viz`: configurations, HTML export, the meshcat server, a real browser.
 
 One real solution (Case 1, ``wheeled-2link`` at 6 kg, about a second) feeds
 every test.  The HTML export is read back command by command (meshcat's
@@ -27,10 +27,10 @@ import numpy as np
 import pytest
 import umsgpack
 
-import maxload.viz as viz
-from maxload.bvp import TPBVPResult, solve_tpbvp
+import maxload.show.viz as viz
 from maxload.errors import InvalidValueError
-from maxload.search import PayloadResult
+from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
+from maxload.search.payload import PayloadResult
 from maxload.task import Task, load_task
 
 log = logging.getLogger(__name__)
@@ -121,7 +121,7 @@ def visual_count(task: Task) -> int:
 def test_import_starts_nothing() -> None:
     code = (
         "import json, sys, threading\n"
-        "import maxload.viz\n"
+        "import maxload.show.viz\n"
         "heavy = [m for m in sys.modules if m.split('.')[0] in ('meshcat', 'zmq', 'tornado')]\n"
         "seen = [heavy, 'pinocchio.visualize' in sys.modules, threading.active_count()]\n"
         "print(json.dumps(seen))\n"

@@ -9,8 +9,14 @@ from __future__ import annotations
 
 import logging
 
-from maxload.actuators import DCMotorBounds
-from maxload.bvp import TPBVPResult, solve_tpbvp
+from maxload._version import __version__
+from maxload.base_motion import (
+    CallableBaseMotion,
+    DifferentialDrive,
+    NoBaseMotion,
+    QuinticTrack,
+)
+from maxload.direct import max_payload_direct
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import (
     InvalidValueError,
@@ -21,20 +27,15 @@ from maxload.errors import (
     TaskError,
     UnknownNameError,
 )
-from maxload.mount import mount
-from maxload.pmp import PMPProblem
-from maxload.redundancy import (
-    CallableBaseMotion,
-    DifferentialDrive,
-    NoBaseMotion,
-    QuinticTrack,
-)
-from maxload.robot import BUNDLED_ROBOTS, Robot, load_robot
-from maxload.search import MinTimeResult, PayloadResult, diagnose, max_payload, min_time
+from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
+from maxload.indirect.pmp import PMPProblem, build_problem
+from maxload.model.actuators import DCMotorBounds
+from maxload.model.mount import mount
+from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
+from maxload.results import SavedResult, load_result
+from maxload.search.payload import MinTimeResult, PayloadResult, diagnose, max_payload, min_time
 from maxload.task import Task, bundled_tasks, load_task
-from maxload.verification import Verification, verify
-
-__version__ = "0.1.0"
+from maxload.verification import DirectVerification, Verification, verify, verify_direct
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
@@ -43,6 +44,7 @@ __all__ = [
     "CallableBaseMotion",
     "DCMotorBounds",
     "DifferentialDrive",
+    "DirectVerification",
     "InvalidValueError",
     "MaxloadError",
     "MinTimeResult",
@@ -54,6 +56,7 @@ __all__ = [
     "ResultFileError",
     "Robot",
     "RobotFileError",
+    "SavedResult",
     "SingularConfigurationError",
     "TPBVPResult",
     "Task",
@@ -61,13 +64,17 @@ __all__ = [
     "UnknownNameError",
     "Verification",
     "__version__",
+    "build_problem",
     "bundled_tasks",
     "diagnose",
+    "load_result",
     "load_robot",
     "load_task",
     "max_payload",
+    "max_payload_direct",
     "min_time",
     "mount",
     "solve_tpbvp",
     "verify",
+    "verify_direct",
 ]

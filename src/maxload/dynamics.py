@@ -27,9 +27,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dgesv
 
+from maxload.base_motion import BaseMotion, NoBaseMotion
 from maxload.errors import InvalidValueError
-from maxload.redundancy import BaseMotion, NoBaseMotion
-from maxload.robot import Robot
+from maxload.model.robot import Robot
 
 
 def _index_slice(idx: np.ndarray) -> slice | np.ndarray:
@@ -91,12 +91,26 @@ class ReducedDynamics:
     Parameters
     ----------
     robot
-        The robot (its payload is the one set on it).
+        The robot.
     base_motion
         Prescribed base motion; must have ``robot.n_base`` coordinates.
+    payload
+        Point mass at the payload frame [kg]; None: the one ``robot`` carries.
+        The dynamics use their own copy of the robot at that payload
+        (:meth:`Robot.at_payload`); ``robot`` itself is never changed.
+
+    Attributes
+    ----------
+    robot : Robot
+        The robot at :attr:`payload` (owned by this object).
+    payload : float [kg]
     """
 
-    def __init__(self, robot: Robot, base_motion: BaseMotion | None = None) -> None:
+    def __init__(
+        self, robot: Robot, base_motion: BaseMotion | None = None, payload: float | None = None
+    ) -> None:
+        if payload is not None:
+            robot = robot.at_payload(payload)
         if base_motion is None:
             base_motion = NoBaseMotion()
         if base_motion.n != robot.n_base:
@@ -104,6 +118,7 @@ class ReducedDynamics:
                 "base_motion", type(base_motion).__name__, f"{robot.n_base} base coordinates"
             )
         self.robot = robot
+        self.payload = robot.payload
         self.base_motion = base_motion
         self.m = robot.n_arm
         self._arm_q = robot.arm_q

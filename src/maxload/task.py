@@ -43,6 +43,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -50,11 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from maxload.actuators import DCMotorBounds
-from maxload.dynamics import ReducedDynamics
-from maxload.errors import InvalidValueError, MaxloadError, TaskError, UnknownNameError
-from maxload.pmp import PMPProblem
-from maxload.redundancy import (
+from maxload.base_motion import (
     BaseMotion,
     DifferentialDrive,
     IKBranch,
@@ -63,7 +60,9 @@ from maxload.redundancy import (
     full_configuration,
     inverse_kinematics,
 )
-from maxload.robot import BUNDLED_ROBOTS, Robot, load_robot
+from maxload.errors import InvalidValueError, MaxloadError, TaskError, UnknownNameError
+from maxload.model.actuators import DCMotorBounds
+from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 #: Admissible final times [s].
@@ -317,7 +316,7 @@ class SolverSettings:
     max_nodes : int
         Largest mesh.
     bound_sensitivity : bool
-        Costate equation with the active-bound term (see :mod:`maxload.pmp`).
+        Costate equation with the active-bound term (see :mod:`maxload.indirect.pmp`).
     warm_nodes : int
         Warm starts are coarsened to at most this many nodes.  30 by default:
         solve_bvp refines a coarse guess where it needs to, and a fine one costs
@@ -352,6 +351,11 @@ class Task:
     final_time : float [s]
     search : SearchSettings
     solver : SolverSettings
+    dynamics : callable or None
+        ``dynamics(robot, base_motion, payload)`` builds the reduced dynamics
+        the solvers use; None (the default) is
+        :class:`~maxload.dynamics.ReducedDynamics` on Pinocchio.  A substitute
+        (a closed-form model in a benchmark) must offer the same methods.
     """
 
     name: str
@@ -372,37 +376,12 @@ class Task:
     source: str | None = None
     document: dict = field(default_factory=dict)
     tool_points: tuple[np.ndarray, np.ndarray] | None = None
+    dynamics: Callable[[Robot, BaseMotion, float], Any] | None = None
 
     @property
     def m(self) -> int:
         """Number of arm joints (controls)."""
         return self.robot.n_arm
-
-    def dynamics(self, final_time: float | None = None) -> ReducedDynamics:
-        """Reduced dynamics along the base motion (re-timed to ``final_time``)."""
-        motion = self.base_motion
-        if final_time is not None and abs(final_time - motion.duration) > 1e-15:
-            motion = motion.with_duration(final_time)
-        return ReducedDynamics(self.robot, motion)
-
-    def problem(
-        self, payload: float, final_time: float | None = None, bounds: bool = True, **options
-    ) -> PMPProblem:
-        """The PMP problem at a payload [kg] (and optionally another t_f [s])."""
-        self.robot.set_payload(payload)
-        tf = self.final_time if final_time is None else float(final_time)
-        return PMPProblem(
-            self.dynamics(tf),
-            self.actuators if bounds else None,
-            self.W1,
-            self.W2,
-            self.R,
-            self.x0,
-            self.xf,
-            tf,
-            bound_sensitivity=options.pop("bound_sensitivity", self.solver.bound_sensitivity),
-            **options,
-        )
 
     def with_final_time(self, final_time: float) -> Task:
         """A copy with another t_f (base motion re-timed), sharing the robot."""

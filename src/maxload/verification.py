@@ -18,15 +18,20 @@ from __future__ import annotations
 from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 from scipy.integrate import solve_ivp
 from scipy.interpolate import PPoly
 
-from maxload.bvp import TPBVPResult
 from maxload.dynamics import _index_slice, _solve
-from maxload.pmp import PMPProblem
+from maxload.indirect.bvp import TPBVPResult, solution_control
+from maxload.indirect.pmp import PMPProblem, build_problem
+
+if TYPE_CHECKING:
+    from maxload.direct.nlp import DirectResult
+    from maxload.task import Task
 
 #: A reported payload's open-loop final-state error must not exceed this [rad, rad/s, m, m/s].
 FINAL_ERROR_TOLERANCE = 1e-3
@@ -40,6 +45,9 @@ SIMULATED_BOUND_TOLERANCE = 1e-4
 VERIFY_RTOL = 1e-8
 VERIFY_ATOL = 1e-10
 
+#: Integration tolerances of :func:`verify_direct`.
+DIRECT_REPLAY_RTOL = 1e-10
+DIRECT_REPLAY_ATOL = 1e-12
 
 @dataclass
 class Verification:
@@ -83,45 +91,6 @@ class Verification:
             "grid_points": int(self.grid_points),
             "message": self.message,
         }
-
-
-def solution_control(
-    task, result: TPBVPResult, t: np.ndarray, problem: PMPProblem | None = None
-) -> np.ndarray:
-    """The solution's torque at times t, (m, N) [N·m], from the state–costate interpolant.
-
-    Eq. 32 (:meth:`PMPProblem.control`) with Z = M_nr,nr⁻¹ formed node-stacked exactly as
-    :meth:`ReducedDynamics.evaluate` forms it (the same numbers), without its RNEA pass.
-
-    Parameters
-    ----------
-    task
-        The task.
-    result
-        The TPBVP solution.
-    t : (N,) [s]
-    problem
-        ``task.problem(result.payload, final_time=result.final_time)`` if already built.
-    """
-    if problem is None:
-        problem = task.problem(result.payload, final_time=result.final_time)
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    m = problem.m
-    y = result.raw.sol(t)
-    robot = task.robot
-    model, data = robot.model, robot.data
-    Q = np.empty((t.size, robot.nq))
-    Q[:, robot.base_q] = problem.dynamics.base_states(t)[0].T
-    Q[:, robot.arm_q] = y[:m].T
-    Mf = np.empty((t.size, robot.nv, robot.nv))
-    crba = pin.crba
-    for k in range(t.size):
-        Mf[k] = crba(model, data, Q[k])
-    arm = _index_slice(robot.arm_v)
-    Mnn = Mf[:, arm][:, :, arm]
-    iu = np.triu_indices(m, 1)
-    Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
-    return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
 
 
 def interpolant_at(sol: Callable[[float], np.ndarray]) -> Callable[[float], np.ndarray]:
@@ -177,7 +146,7 @@ def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
     task
         The task (its robot carries ``result.payload``; its arm actuator bounds clip u).
     problem
-        ``task.problem(result.payload, final_time=result.final_time)``.
+        ``build_problem(task, result.payload, final_time=result.final_time)``.
     result
         The TPBVP solution.
 
@@ -188,7 +157,7 @@ def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
     """
     dyn = problem.dynamics
     m = problem.m
-    robot = task.robot
+    robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     crba = pin.crba
     y_at = interpolant_at(result.raw.sol)
@@ -221,7 +190,7 @@ def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
     return rhs
 
 
-def verify(result: TPBVPResult, task=None, grid_points: int = 2001) -> Verification:
+def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verification:
     """Integrate the dynamics open loop with the solution's control and check it.
 
     Parameters
@@ -229,16 +198,13 @@ def verify(result: TPBVPResult, task=None, grid_points: int = 2001) -> Verificat
     result
         A TPBVP solution.
     task
-        Its task (default: the bundled task of ``result.task_name``).
+        The task the result solves (its robot, base motion, boundary states and
+        bounds); the result's payload and final time are applied to it by value.
     grid_points
         Points of the fine time grid for the bound check.
     """
-    if task is None:
-        from maxload.task import load_task
-
-        task = load_task(result.task_name)
     tf = result.final_time
-    problem = task.problem(result.payload, final_time=tf)
+    problem = build_problem(task, result.payload, final_time=tf)
     dyn = problem.dynamics
     m = problem.m
     grid = np.linspace(0.0, tf, grid_points)
@@ -289,3 +255,139 @@ def verify(result: TPBVPResult, task=None, grid_points: int = 2001) -> Verificat
         f"{sim_viol:.2e} (≤ {SIMULATED_BOUND_TOLERANCE:g}) on the simulated motion"
     )
     return Verification(passed, final_error, xT, viol, sim_viol, base_viol, nodes.size, msg)
+
+
+@dataclass
+class DirectVerification(Verification):
+    """Outcome of :func:`verify_direct`: :class:`~maxload.verification.Verification` plus
+    the bound checks at the collocation points.
+
+    The NLP imposes the torque bounds at its collocation points only; between
+    them the scheme's torque (linear or quadratic) may leave the bounds.  The
+    inherited ``bound_violation``, ``simulated_bound_violation`` and
+    ``base_bound_violation`` are measured on the fine grid (between points too);
+    the fields below at the collocation points.
+
+    Attributes
+    ----------
+    point_bound_violation : float
+        Largest relative violation max(u − U⁺(v), U⁻(v) − u, 0) / K₁ of the arm
+        torques at the collocation points [1].
+    point_base_bound_violation : float
+        The same for the base drive (0 when the task gives no base bounds) [1].
+    """
+
+    point_bound_violation: float = 0.0
+    point_base_bound_violation: float = 0.0
+
+    def to_dict(self) -> dict:
+        out = super().to_dict()
+        out["point_bound_violation"] = float(self.point_bound_violation)
+        out["point_base_bound_violation"] = float(self.point_base_bound_violation)
+        return out
+
+
+def verify_direct(
+    result: DirectResult,
+    task: Task,
+    grid_points: int = 2001,
+    *,
+    final_tolerance: float = FINAL_ERROR_TOLERANCE,
+) -> DirectVerification:
+    """Replay a direct solution open loop and check it (the counterpart of :func:`~maxload.verify`).
+
+    The torque the scheme assumes (:meth:`DirectResult.torque`: linear or
+    quadratic between collocation points) drives the reduced dynamics at the
+    result's payload from x₀, integrated interval by interval with DOP853
+    (rtol :data:`DIRECT_REPLAY_RTOL`), so the kinks of the control never fall inside
+    a step.  The final-state error against x_f shrinks with the mesh (second
+    order for the trapezoidal scheme; faster for Hermite–Simpson away from
+    switches).
+
+    Parameters
+    ----------
+    result
+        A direct solution.
+    task
+        The task the result solves (applied at the result's payload, by value).
+    grid_points
+        Points of the fine time grid for the bound checks between collocation points.
+    final_tolerance
+        Largest admissible final-state error [rad, rad/s, m, m/s].
+
+    Returns
+    -------
+    DirectVerification
+        ``passed`` when the final error is ≤ ``final_tolerance`` and the arm
+        and base bounds hold at the collocation points within
+        :data:`~maxload.verification.BOUND_TOLERANCE` of the stall torque (the
+        fine-grid violations are reported, not judged: they are the
+        discretisation's, and shrink with the mesh for the trapezoidal scheme).
+    """
+    m = result.q.shape[0]
+    problem = build_problem(task, result.payload, final_time=result.final_time)
+    dyn = problem.dynamics
+    breaks = result.t if result.method == "trapezoidal" else result.t[::2]
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return dyn.f(t, x, result.torque(t))
+
+    x = problem.x0.copy()
+    pieces = []
+    for k in range(breaks.size - 1):
+        sol = solve_ivp(
+            rhs,
+            (breaks[k], breaks[k + 1]),
+            x,
+            method="DOP853",
+            rtol=DIRECT_REPLAY_RTOL,
+            atol=DIRECT_REPLAY_ATOL,
+            dense_output=True,
+        )
+        if not sol.success:
+            return DirectVerification(
+                False,
+                np.inf,
+                np.full(2 * m, np.nan),
+                np.inf,
+                np.inf,
+                np.inf,
+                grid_points,
+                f"forward integration failed at t = {breaks[k]:.4g} s: {sol.message}",
+                np.inf,
+                np.inf,
+            )
+        pieces.append(sol.sol)
+        x = sol.y[:, -1]
+    grid = np.union1d(np.linspace(0.0, result.final_time, grid_points), result.t)
+    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
+    xs = np.empty((2 * m, grid.size))
+    for i in np.unique(k):
+        sel = k == i
+        xs[:, sel] = pieces[i](grid[sel])
+    u = result.torque(grid)
+    own_v = result.state(grid)[m:]
+    final_error = float(np.max(np.abs(x - problem.xf)))
+    viol = float(np.max(task.actuators.violation(u, own_v)))
+    sim_viol = float(np.max(task.actuators.violation(u, xs[m:])))
+    point_viol = float(np.max(task.actuators.violation(result.u, result.v)))
+    base_viol = point_base = 0.0
+    if task.base_actuators is not None and task.robot.n_base:
+        bf = dyn.base_force(grid, xs[:m], xs[m:], u)
+        base_viol = float(np.max(task.base_actuators.violation(bf, dyn.base_states(grid)[1])))
+        vr = dyn.base_states(result.t)[1]
+        point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
+    passed = (
+        final_error <= final_tolerance
+        and point_viol <= BOUND_TOLERANCE
+        and point_base <= BOUND_TOLERANCE
+    )
+    msg = (
+        f"final error {final_error:.2e} (≤ {final_tolerance:g}); bound violation at the "
+        f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
+        f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
+        f"on the simulated motion, {base_viol:.2e} for the base drive"
+    )
+    return DirectVerification(
+        passed, final_error, x, viol, sim_viol, base_viol, grid.size, msg, point_viol, point_base
+    )

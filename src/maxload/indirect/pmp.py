@@ -35,12 +35,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from maxload.actuators import DCMotorBounds
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
+from maxload.model.actuators import DCMotorBounds
+
+if TYPE_CHECKING:
+    from maxload.task import Task
 
 #: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
 FD_STEP = 1e-7
@@ -149,6 +153,11 @@ class PMPProblem:
         self._recent: list[tuple[np.ndarray, np.ndarray, tuple, np.ndarray]] = []
         # dynamics objects of other kinds (the closed-form benchmark model) may not take it
         self._reuse_mass = isinstance(dynamics, ReducedDynamics)
+
+    @property
+    def payload(self) -> float:
+        """Payload of the dynamics [kg]."""
+        return float(getattr(self.dynamics, "payload", 0.0))
 
     @property
     def n_rhs(self) -> int:
@@ -320,6 +329,56 @@ class PMPProblem:
         other = PMPProblem(**args)
         other.counters = self.counters
         return other
+
+
+def build_problem(
+    task: Task,
+    payload: float,
+    final_time: float | None = None,
+    *,
+    bounds: bool = True,
+    **options,
+) -> PMPProblem:
+    """The PMP problem of a task at a payload (Eq. 25–32).
+
+    Nothing is changed on the task or its robot: the dynamics carry their own
+    copy of the robot at ``payload``, so problems at different payloads can be
+    built and evaluated side by side.
+
+    Parameters
+    ----------
+    task
+        The task (robot, base motion, boundary states, actuators, weights).
+    payload
+        Point mass at the payload frame [kg].
+    final_time
+        Another t_f [s] (the base motion is re-timed); None: the task's.
+    bounds
+        Apply the arm's DC-motor bounds (False: the unconstrained problem).
+    **options
+        ``bound_sensitivity`` (default: the task's ``[solver]`` setting) and
+        ``sharpness`` of :class:`PMPProblem`.
+    """
+    motion = task.base_motion
+    tf = task.final_time if final_time is None else float(final_time)
+    if abs(tf - motion.duration) > 1e-15:
+        motion = motion.with_duration(tf)
+    if task.dynamics is None:
+        dynamics = ReducedDynamics(task.robot, motion, payload=payload)
+    else:
+        dynamics = task.dynamics(task.robot, motion, float(payload))
+    return PMPProblem(
+        dynamics,
+        task.actuators if bounds else None,
+        task.W1,
+        task.W2,
+        task.R,
+        task.x0,
+        task.xf,
+        tf,
+        bound_sensitivity=options.pop("bound_sensitivity", task.solver.bound_sensitivity),
+        **options,
+    )
 
 
 def _softplus(x: np.ndarray) -> np.ndarray:

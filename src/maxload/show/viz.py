@@ -1,7 +1,7 @@
 """meshcat playback of a solution, and a self-contained HTML export.
 
 :func:`trajectory_configurations` turns a solution (a
-:class:`~maxload.bvp.TPBVPResult`, or a :class:`~maxload.search.PayloadResult`
+:class:`~maxload.indirect.bvp.TPBVPResult`, or a :class:`~maxload.search.payload.PayloadResult`
 whose ``.solution`` is one) into full robot configurations sampled at a frame
 rate: the base coordinates from the task's prescribed base motion, the arm
 angles from the solver's interpolant.
@@ -55,8 +55,8 @@ import numpy as np
 from maxload.errors import InvalidValueError, MaxloadError
 
 if TYPE_CHECKING:
-    from maxload.bvp import TPBVPResult
-    from maxload.search import PayloadResult
+    from maxload.indirect.bvp import TPBVPResult
+    from maxload.search.payload import PayloadResult
     from maxload.task import Task
 
 log = logging.getLogger(__name__)
@@ -170,8 +170,8 @@ def trajectory_configurations(
     Parameters
     ----------
     result
-        A :class:`~maxload.bvp.TPBVPResult`, or a result with a ``.solution``
-        (:class:`~maxload.search.PayloadResult`, ``MinTimeResult``).
+        A :class:`~maxload.indirect.bvp.TPBVPResult`, or a result with a ``.solution``
+        (:class:`~maxload.search.payload.PayloadResult`, ``MinTimeResult``).
     task
         The task solved; defaults to ``load_task(result.task_name)``.  Its base
         motion is re-timed to the result's final time when they differ.
@@ -555,7 +555,7 @@ def play(
     Parameters
     ----------
     result
-        A :class:`~maxload.bvp.TPBVPResult` or a result with a ``.solution``.
+        A :class:`~maxload.indirect.bvp.TPBVPResult` or a result with a ``.solution``.
     task
         The task solved; defaults to ``load_task(result.task_name)``.
     zmq_url
@@ -779,7 +779,7 @@ def export_html(
     Parameters
     ----------
     result
-        A :class:`~maxload.bvp.TPBVPResult` or a result with a ``.solution``.
+        A :class:`~maxload.indirect.bvp.TPBVPResult` or a result with a ``.solution``.
     path
         The HTML file to write (its directory must exist).
     task

@@ -16,15 +16,15 @@ Verbs::
     maxload demo [TASK]                            solve, figures and playback in out/TASK
 
 TASK is a bundled task name (``maxload cases``) or a path to a ``.toml`` file;
-RESULT is a result directory written with ``--out`` (see :mod:`maxload.report`).
+RESULT is a result directory written with ``--out`` (see :mod:`maxload.results.report`).
 Every verb takes ``--json`` (print the summary as JSON on stdout),
 ``--verbose`` (log to stderr) and ``--debug`` (log more; show tracebacks).
 Searches show their progress on stderr — each probe, its outcome and the
 current bracket — and print their result table on stdout.
 
 ``solve --method direct`` solves the maximum-payload NLP by collocation
-(:func:`maxload.direct.max_payload_direct`, ``--nodes`` mesh nodes, ``--scheme``)
-and replays it open loop (:func:`maxload.direct.verify_direct`); its result
+(:func:`maxload.direct.nlp.max_payload_direct`, ``--nodes`` mesh nodes, ``--scheme``)
+and replays it open loop (:func:`maxload.direct.nlp.verify_direct`); its result
 directory has kind ``"direct"``.  ``--method both`` runs the indirect search,
 then the direct method, and compares the payloads: the gap
 (direct − indirect) / direct; its summary is the search's plus a ``"direct"``
@@ -58,13 +58,14 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-from maxload import report
 from maxload.errors import MaxloadError
+from maxload.results import report
 
 if TYPE_CHECKING:
-    from maxload.direct import DirectResult, DirectVerification
-    from maxload.search import PayloadResult, Probe
+    from maxload.direct.nlp import DirectResult
+    from maxload.search.payload import PayloadResult, Probe
     from maxload.task import Task
+    from maxload.verification import DirectVerification
 
 PROG = "maxload"
 EXIT_OK = 0
@@ -78,14 +79,14 @@ TICK = 0.25
 DEMO_TASK = "wheeled-2link"
 #: Methods of ``maxload solve``.
 SOLVE_METHODS = ("indirect", "direct", "both")
-#: Mesh nodes of the direct method by default (maxload.direct.DEFAULT_NODES).
+#: Mesh nodes of the direct method by default (maxload.direct.nlp.DEFAULT_NODES).
 DIRECT_NODES = 100
-#: Fewest mesh nodes of the direct method (maxload.direct.DirectTranscription).
+#: Fewest mesh nodes of the direct method (maxload.direct.nlp.DirectTranscription).
 DIRECT_NODES_MIN = 3
-#: Collocation schemes of the direct method (maxload.direct.METHODS).
+#: Collocation schemes of the direct method (maxload.direct.nlp.METHODS).
 DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 
-log = logging.getLogger("maxload.cli")
+log = logging.getLogger("maxload.cli.main")
 
 
 class UsageError(Exception):
@@ -369,7 +370,7 @@ def _interrupted(
 
 
 def _write_plots(solution: Any, task: Task, out: Path) -> list[Path]:
-    from maxload import plots
+    from maxload.show import plots
 
     return plots.write_figures(solution, task, out)
 
@@ -401,7 +402,7 @@ def _run_search(
     returns more sections for the summary (``solve --method both``: the direct
     method's).  Ctrl-C in it leaves the search's probes to ``--resume``.
     """
-    from maxload.search import max_payload
+    from maxload.search.payload import max_payload
 
     _check_rule(args)
     started = time.perf_counter()
@@ -515,7 +516,8 @@ def _run_direct(
     args: argparse.Namespace, task: Task
 ) -> tuple[DirectResult, DirectVerification | None, dict]:
     """Solve the maximum-payload NLP and replay it; progress on stderr."""
-    from maxload.direct import max_payload_direct, verify_direct
+    from maxload.direct.nlp import max_payload_direct
+    from maxload.verification import verify_direct
 
     _note(f"direct method on {task.name}: {args.scheme} collocation, {args.nodes} nodes, IPOPT ...")
     res = max_payload_direct(task, args.nodes, method=args.scheme)
@@ -694,7 +696,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
 def cmd_tpbvp(args: argparse.Namespace) -> int:
     """One TPBVP solve at a payload, verified."""
-    from maxload.bvp import solve_tpbvp
+    from maxload.indirect.bvp import solve_tpbvp
     from maxload.verification import verify
 
     _check_plot(args)
@@ -733,7 +735,7 @@ def cmd_tpbvp(args: argparse.Namespace) -> int:
 
 def cmd_min_time(args: argparse.Namespace) -> int:
     """Minimum final time at a payload."""
-    from maxload.search import min_time
+    from maxload.search.payload import min_time
 
     _check_plot(args)
     started = time.perf_counter()
@@ -863,7 +865,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """Write the figures of a result into its directory."""
-    from maxload import plots
+    from maxload.show import plots
 
     saved = report.load_result(args.result)
     if saved.kind == "sweep":
@@ -892,7 +894,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_play(args: argparse.Namespace) -> int:
     """Live meshcat playback; runs until Ctrl-C."""
     saved, task, sol = _saved_solution(args.result)
-    from maxload import viz
+    from maxload.show import viz
 
     url = viz.play(sol, task=task, open_browser=args.open, loop=args.loop)
     try:  # from here on Ctrl-C is the normal way out
@@ -911,7 +913,7 @@ def cmd_play(args: argparse.Namespace) -> int:
 def cmd_html(args: argparse.Namespace) -> int:
     """Write a self-contained HTML playback of a result."""
     saved, task, sol = _saved_solution(args.result)
-    from maxload import viz
+    from maxload.show import viz
 
     path = viz.export_html(sol, args.output, task=task)
     if args.json:
@@ -938,7 +940,7 @@ def sweep_point(
     """Maximum payload at one final time [s]: a worker of ``maxload sweep``.
 
     Loads the task itself, re-times it with ``task.with_final_time``, runs
-    :func:`~maxload.search.max_payload` and, when ``out_dir`` is given, writes
+    :func:`~maxload.search.payload.max_payload` and, when ``out_dir`` is given, writes
     a complete result directory there.  Never raises: an error becomes the
     row's ``error``.
 
@@ -948,7 +950,7 @@ def sweep_point(
         ``final_time`` [s], ``payload`` [kg] (None when infeasible),
         ``success``, ``status``, ``message``, ``probes``, ``time`` [s],
         ``directory``, ``error``, ``retries``, ``direct_payload`` [kg] and
-        ``certified`` (see :class:`~maxload.search.PayloadResult`).
+        ``certified`` (see :class:`~maxload.search.payload.PayloadResult`).
     """
     started = time.perf_counter()
     row: dict[str, Any] = {
@@ -966,7 +968,7 @@ def sweep_point(
         "certified": None,
     }
     try:
-        from maxload.search import max_payload
+        from maxload.search.payload import max_payload
 
         task = _load_task(task_spec).with_final_time(final_time)
         checkpoint = None
@@ -1063,7 +1065,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     files: list[Path] = []
     if out is not None:
         if rows:
-            from maxload import plots
+            from maxload.show import plots
 
             files = plots.write_time_study_figure(
                 [r["final_time"] for r in rows], [r["payload"] for r in rows], out, task.name
@@ -1116,7 +1118,7 @@ def _sweep_parallel(
 ) -> None:
     """Run :func:`sweep_point` over the final times in a process pool.
 
-    ``rule`` is ``(robust, certify, bracketing)`` of :func:`~maxload.search.max_payload`.
+    ``rule`` is ``(robust, certify, bracketing)`` of :func:`~maxload.search.payload.max_payload`.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -1150,7 +1152,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         _note("writing the figures ...")
         extra["figures"] = [str(p) for p in _write_plots(res.solution, task, out)]
         try:
-            from maxload import viz
+            from maxload.show import viz
         except ImportError as exc:  # the player is optional
             _note(f"no HTML playback ({exc})")
         else:
@@ -1177,7 +1179,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------ parser
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``maxload``."""
-    from maxload import __version__
+    from maxload._version import __version__
 
     common = _Parser(add_help=False)
     common.add_argument(

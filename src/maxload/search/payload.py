@@ -24,7 +24,7 @@ one of these outcomes:
 ``infeasible``
     proved: an actuator cannot hold a boundary configuration at rest
     (:func:`static_shortfalls`), or the payload exceeds the direct method's
-    maximum (:class:`DirectLimit`: the NLP of :mod:`maxload.direct` with every
+    maximum (:class:`DirectLimit`: the NLP of :mod:`maxload.direct.nlp` with every
     bound, base drive included, extrapolated to a fine mesh, plus
     :data:`DIRECT_PROOF_MARGIN`).  The NLP is solved by a local method, so
     this is as strong as its optimum is global; it is the best evidence the
@@ -34,11 +34,11 @@ one of these outcomes:
     Neither proves anything about the robot.
 
 Before a failed probe counts as failed, and unless it is proved infeasible,
-it is retried (:data:`RETRY_STRATEGIES`, see :func:`maxload.bvp.solve_problem`):
+it is retried (:data:`RETRY_STRATEGIES`, see :func:`maxload.indirect.bvp.solve_problem`):
 a smoothed saturation whose sharpness is raised back to the exact clip; a finer
 initial mesh with more nodes; continuation in R from 10⁴ R down; and a guess
 built from the direct solution at that payload
-(:func:`maxload.bvp.guess_from_direct`).  A verification failure (the solution
+(:func:`maxload.indirect.bvp.guess_from_direct`).  A verification failure (the solution
 converged) is retried on a finer mesh from its own solution: solve_bvp's
 residual control is relative (to 1 + |f|), so with strong motors (large
 accelerations) it accepts velocity errors that the replay's check of the
@@ -78,19 +78,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from maxload.bvp import STRATEGIES, TPBVPResult, solve_tpbvp
 from maxload.errors import InvalidValueError
+from maxload.indirect.bvp import STRATEGIES, TPBVPResult, solve_tpbvp
 from maxload.task import Task
 from maxload.verification import Verification, verify
 
 if TYPE_CHECKING:
-    from maxload.direct import DirectResult
+    from maxload.direct.nlp import DirectResult
 
 log = logging.getLogger(__name__)
 
 #: Relative tolerance on the base drive's bound [1].
 BASE_BOUND_TOLERANCE = 1e-6
-#: Strategies a failed warm start is retried with, in this order (see maxload.bvp).
+#: Strategies a failed warm start is retried with, in this order (see maxload.indirect.bvp).
 RETRY_STRATEGIES = ("smoothed saturation", "fine mesh", "R continuation", "direct guess")
 #: Mesh nodes of the direct method used for proofs, guesses and certification [1].
 DIRECT_NODES = 100
@@ -300,7 +300,7 @@ class DirectLimit:
     """The direct method's maximum payload of a task, solved on demand (issue 7).
 
     Used by the robust search for proofs of infeasibility, for guesses at a
-    payload, and by ``certify``.  The NLP (:func:`maxload.direct.max_payload_direct`,
+    payload, and by ``certify``.  The NLP (:func:`maxload.direct.nlp.max_payload_direct`,
     ``nodes`` trapezoidal nodes) is solved from its cold quintic guess and from
     the best TPBVP solution so far (the NLP is not convex: from different
     starts IPOPT can find different local maxima; the largest is kept).  A
@@ -344,7 +344,7 @@ class DirectLimit:
         return None if self.result is None else float(self.result.payload)
 
     def _solve(self, kind: str, task: Task, nodes: int, warm) -> DirectResult:
-        from maxload.direct import max_payload_direct
+        from maxload.direct.nlp import max_payload_direct
 
         t0 = time.perf_counter()
         res = max_payload_direct(task, nodes, warm_start=warm)
@@ -479,7 +479,7 @@ def evaluate_probe(
     final_time : float or None [s]
         Another t_f (minimum-time search).
     retries
-        Strategies of :data:`maxload.bvp.STRATEGIES` to retry a failure with, in
+        Strategies of :data:`maxload.indirect.bvp.STRATEGIES` to retry a failure with, in
         order (empty: the plain Fig. 1 test, one solve).  A ``"not converged"``
         probe is retried with all of them; a ``"verification failed"`` one with
         ``"fine mesh"`` only, from its own converged solution (the other
@@ -624,8 +624,7 @@ def static_shortfalls(task: Task, payload: float) -> list[dict]:
     Returns one dict per shortfall: ``joint``, ``time`` [s], ``configuration``
     ("initial"/"final"), ``needed`` and ``available`` [N·m or N], ``payload`` [kg].
     """
-    robot = task.robot
-    robot.set_payload(payload)
+    robot = task.robot.at_payload(payload)
     m = robot.n_arm
     out: list[dict] = []
     groups = [(robot.arm_joints, robot.arm_v, task.actuators)]

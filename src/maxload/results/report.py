@@ -17,7 +17,7 @@ A *result directory* holds one run of maxload:
     bounds the base drive), the base coordinates ``q_base``, and solve_bvp's raw
     mesh ``mesh_t``, ``mesh_y`` (solver scaling) from which
     ``solve_tpbvp(task, payload, guess=(mesh_t, mesh_y))`` reconstructs the
-    solution.  A ``"direct"`` result (:func:`maxload.direct.max_payload_direct`)
+    solution.  A ``"direct"`` result (:func:`maxload.direct.nlp.max_payload_direct`)
     holds the collocation solution instead: ``t``, ``q``, ``v``, ``u``, ``a``,
     ``base_force``, ``upper``/``lower`` and the rest of :func:`direct_arrays`
     (no costate, no solve_bvp mesh).
@@ -29,7 +29,7 @@ A *result directory* holds one run of maxload:
 ``probes.json``
     The search checkpoint: rewritten after every probe, read back by
     ``maxload solve --resume``.
-figures (:mod:`maxload.plots`) and ``playback.html`` (:mod:`maxload.viz`).
+figures (:mod:`maxload.show.plots`) and ``playback.html`` (:mod:`maxload.show.viz`).
 
 Every file is written atomically (:func:`atomic_writer`: a temporary file in
 the same directory, flushed and synced, then :func:`os.replace`), so a reader
@@ -47,21 +47,21 @@ import logging
 import math
 import os
 import platform
-import tempfile
 import zipfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from maxload._files import atomic_writer, dumps, jsonable, write_json, write_npz
 from maxload.errors import ResultFileError
 
 if TYPE_CHECKING:
-    from maxload.bvp import TPBVPResult
-    from maxload.direct import DirectResult
-    from maxload.search import MinTimeResult, PayloadResult, Probe
+    from maxload.direct.nlp import DirectResult
+    from maxload.indirect.bvp import TPBVPResult
+    from maxload.search.payload import MinTimeResult, PayloadResult, Probe
     from maxload.task import Task
 
 log = logging.getLogger(__name__)
@@ -109,105 +109,6 @@ DIRECT_TRAJECTORY_KEYS = (
 )
 
 
-# ------------------------------------------------------------ atomic files
-@contextlib.contextmanager
-def atomic_writer(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[IO]:
-    """Open a temporary file beside ``path``; on success move it over ``path``.
-
-    The temporary file lives in the same directory (so :func:`os.replace` is
-    atomic), is flushed and ``fsync``-ed before the rename, and is removed when
-    the body raises (including ``KeyboardInterrupt``); the old ``path`` is then
-    left untouched.
-
-    Parameters
-    ----------
-    path
-        The file to write; its directory is created when missing.
-    mode
-        ``"wb"`` (binary) or ``"w"`` (UTF-8 text).
-    """
-    if mode not in ("wb", "w"):
-        raise ValueError(f"mode: expected 'wb' or 'w', got {mode!r}")
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        kwargs = {"encoding": "utf-8", "newline": "\n"} if mode == "w" else {}
-        with os.fdopen(fd, mode, **kwargs) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _file_mode(target))
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    _sync_directory(target.parent)
-
-
-def _file_mode(target: Path) -> int:
-    """Permissions for a new file: the old file's, else 0o666 minus the umask."""
-    try:
-        return target.stat().st_mode & 0o777
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
-
-
-def _sync_directory(directory: Path) -> None:
-    """fsync a directory so a rename in it survives a crash (best effort)."""
-    with contextlib.suppress(OSError, AttributeError):
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def jsonable(obj: Any) -> Any:
-    """A copy of ``obj`` made of JSON types; NaN and ±inf become ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return jsonable(obj.item())
-    if isinstance(obj, bool) or obj is None or isinstance(obj, int | str):
-        return obj
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, os.PathLike):
-        return os.fspath(obj)
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return jsonable(obj.to_dict() if hasattr(obj, "to_dict") else dataclasses.asdict(obj))
-    if isinstance(obj, _dt.date | _dt.time):
-        return obj.isoformat()
-    return str(obj)
-
-
-def dumps(obj: Any) -> str:
-    """JSON text of ``obj`` (through :func:`jsonable`), indented, ending with a newline."""
-    return json.dumps(jsonable(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
-
-
-def write_json(path: str | os.PathLike[str], obj: Any) -> Path:
-    """Write ``obj`` as JSON, atomically; return the path."""
-    with atomic_writer(path, "w") as fh:
-        fh.write(dumps(obj))
-    return Path(path)
-
-
-def write_npz(path: str | os.PathLike[str], arrays: dict[str, np.ndarray]) -> Path:
-    """Write arrays as a compressed ``.npz``, atomically; return the path."""
-    with atomic_writer(path, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
-    return Path(path)
-
-
 # ----------------------------------------------------------- task & versions
 def package_versions() -> dict[str, str | None]:
     """Versions of maxload, pinocchio, numpy, scipy, matplotlib and Python."""
@@ -216,9 +117,9 @@ def package_versions() -> dict[str, str | None]:
     import numpy
     import scipy
 
-    import maxload
+    from maxload._version import __version__
 
-    out: dict[str, str | None] = {"maxload": maxload.__version__}
+    out: dict[str, str | None] = {"maxload": __version__}
     try:
         import pinocchio
 
@@ -286,7 +187,7 @@ def probe_to_dict(probe: Probe) -> dict:
 
 
 def probe_from_dict(d: Any, where: str = PROBES_FILE) -> Probe:
-    """A :class:`~maxload.search.Probe` from its dict (unknown keys are ignored).
+    """A :class:`~maxload.search.payload.Probe` from its dict (unknown keys are ignored).
 
     ``null`` in a float field (a non-finite number when written) reads back as NaN.
 
@@ -295,7 +196,7 @@ def probe_from_dict(d: Any, where: str = PROBES_FILE) -> Probe:
     ResultFileError
         Not a dict, or a required field missing.
     """
-    from maxload.search import Probe
+    from maxload.search.payload import Probe
 
     if not isinstance(d, dict):
         raise ResultFileError(f"{where}: a probe must be a JSON object, got {d!r}")
@@ -384,7 +285,7 @@ class SearchCheckpoint:
     """A search callback that rewrites ``probes.json`` after every probe.
 
     Pass it (or a function calling it) as ``callback`` to
-    :func:`~maxload.search.max_payload` or :func:`~maxload.search.min_time`.
+    :func:`~maxload.search.payload.max_payload` or :func:`~maxload.search.payload.min_time`.
 
     Parameters
     ----------
@@ -474,8 +375,8 @@ def summarize(
     Parameters
     ----------
     result
-        A :class:`~maxload.search.PayloadResult`, :class:`~maxload.search.MinTimeResult`
-        or :class:`~maxload.bvp.TPBVPResult`.
+        A :class:`~maxload.search.payload.PayloadResult`, :class:`~maxload.search.payload.MinTimeResult`
+        or :class:`~maxload.indirect.bvp.TPBVPResult`.
     task
         The task solved.
     verification
@@ -491,8 +392,8 @@ def summarize(
         More top-level sections (e.g. ``"direct"`` and ``"comparison"`` of
         ``maxload solve --method both``).
     """
-    from maxload.bvp import TPBVPResult
-    from maxload.search import MinTimeResult, PayloadResult
+    from maxload.indirect.bvp import TPBVPResult
+    from maxload.search.payload import MinTimeResult, PayloadResult
 
     timings = dict(timings or {})
     if isinstance(result, TPBVPResult):
@@ -583,7 +484,7 @@ def direct_section(
     timings: dict | None = None,
     trajectory: str | None = None,
 ) -> dict:
-    """The outcome of the direct method (:func:`~maxload.direct.max_payload_direct`).
+    """The outcome of the direct method (:func:`~maxload.direct.nlp.max_payload_direct`).
 
     The ``"direct"`` section of a ``maxload solve --method both`` summary, and
     the fields of a ``"direct"`` summary (:func:`summarize_direct`).
@@ -633,9 +534,9 @@ def summarize_direct(
     Parameters
     ----------
     result
-        A :class:`~maxload.direct.DirectResult`.
+        A :class:`~maxload.direct.nlp.DirectResult`.
     verification
-        Its :func:`~maxload.direct.verify_direct` (None when the NLP failed).
+        Its :func:`~maxload.direct.nlp.verify_direct` (None when the NLP failed).
     has_trajectory
         Whether a ``trajectory.npz`` goes with it (default: when the NLP converged).
     """
@@ -900,7 +801,7 @@ def prepare_directory(
             f"{d} is not empty and not a maxload result directory; choose another --out"
         )
     d.mkdir(parents=True, exist_ok=True)
-    from maxload.plots import figure_files
+    from maxload.show.plots import figure_files
 
     old = [TRAJECTORY_FILE, DIRECT_TRAJECTORY_FILE, PLAYBACK_FILE, *figure_files(), *stale]
     if not resume:
@@ -933,7 +834,7 @@ def write_result(
     dict
         The summary written.
     """
-    from maxload.bvp import TPBVPResult
+    from maxload.indirect.bvp import TPBVPResult
 
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
@@ -944,7 +845,7 @@ def write_result(
         with contextlib.suppress(FileNotFoundError):
             (d / TRAJECTORY_FILE).unlink()
     if not isinstance(result, TPBVPResult):
-        from maxload.search import MinTimeResult
+        from maxload.search.payload import MinTimeResult
 
         kind = "min-time" if isinstance(result, MinTimeResult) else "max-payload"
         write_probes(
@@ -1078,7 +979,7 @@ class SavedTrajectory:
 class SavedDirectTrajectory:
     """A direct solution read from a direct ``trajectory.npz`` (:func:`direct_arrays`).
 
-    It has the fields the figures need (:mod:`maxload.plots`), on the
+    It has the fields the figures need (:mod:`maxload.show.plots`), on the
     collocation points, but no costate and no solve_bvp mesh: it cannot be
     re-solved as a TPBVP.
 
@@ -1249,7 +1150,7 @@ class SavedResult:
         solve_bvp starts on its own converged mesh and values, so it stops at
         once on the same solution (to within its Newton tolerance).
         """
-        from maxload.bvp import solve_tpbvp
+        from maxload.indirect.bvp import solve_tpbvp
 
         traj = self.trajectory()
         task = self.task() if task is None else task_at(task, traj.final_time)

@@ -2,7 +2,7 @@
 
 ``scipy.integrate.solve_bvp`` (4th-order collocation with residual-controlled
 mesh refinement; the counterpart of MATLAB's ``bvp4c`` the paper used) solves
-the state–costate ODE of :mod:`maxload.pmp` with its vectorised right-hand
+the state–costate ODE of :mod:`maxload.indirect.pmp` with its vectorised right-hand
 side and semi-analytic Jacobian.
 
 Tolerance: ``tol`` bounds the relative collocation residual of solve_bvp
@@ -32,11 +32,13 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 from scipy.integrate import solve_bvp
 
+from maxload.base_motion import quintic
+from maxload.dynamics import _index_slice
 from maxload.errors import InvalidValueError
-from maxload.pmp import PMPProblem
-from maxload.redundancy import quintic
+from maxload.indirect.pmp import PMPProblem, build_problem
 
 if TYPE_CHECKING:
     from maxload.task import Task
@@ -53,8 +55,6 @@ MAX_NODES = 1_000
 #: coarse start ends on a smaller mesh: Case 1 at 10 kg ends on 80 nodes from 21 and on 114
 #: from 41 (0.11 s against 0.15 s), at 23.875 kg on 150 against 274.
 INITIAL_NODES = 21
-#: Nodes of a guess built from a direct solution (:func:`guess_from_direct`).
-DIRECT_GUESS_NODES = 41
 #: Factors by which R is raised at the start of a continuation.
 R_CONTINUATION = (1e4, 1e3, 1e2, 1e1, 1.0)
 #: Ways to solve one TPBVP (see :func:`solve_problem`); the robust search (issue 7) retries
@@ -446,7 +446,7 @@ def sharpness_steps(problem: PMPProblem) -> list[float]:
     """The sharpness values [1/(N·m)] of the smoothed-saturation continuation.
 
     :data:`SHARPNESS_STEPS` divided by the mean stall torque: the smooth clip
-    of :func:`maxload.pmp.smooth_clip` rounds each bound over a torque band of
+    of :func:`maxload.indirect.pmp.smooth_clip` rounds each bound over a torque band of
     about 1/sharpness, i.e. over 10 %, 1 %, 0.1 % and 0.01 % of the stall
     torque; the continuation ends with the exact clip of Eq. 32.
     """
@@ -539,7 +539,7 @@ def solve_problem(
     def r_continuation(t, y):
         res = None
         for factor in R_CONTINUATION:
-            # costates are scaled by mean(diag R) (see maxload.pmp), so a stage's
+            # costates are scaled by mean(diag R) (see maxload.indirect.pmp), so a stage's
             # solution is a good guess for the next, smaller R
             prob = problem if factor == 1.0 else problem.with_options(R=problem.R * factor)
             res, ok = attempt(prob, t, y, "continuation", factor)
@@ -572,60 +572,6 @@ def solve_problem(
     return r_continuation(t, y), attempts
 
 
-def guess_from_direct(problem: PMPProblem, direct, nodes: int = DIRECT_GUESS_NODES):
-    """A TPBVP guess ``(t, y)`` (solver scaling) from a direct solution (issue 7).
-
-    States: the direct solution's cubic Hermite interpolant
-    (:meth:`maxload.direct.DirectResult.state`).  Costates, from the control
-    law and the costate equation along that motion:
-
-    * ψ₂ so that Eq. 31's unconstrained torque equals the direct torque,
-      −R⁻¹ Zᵀ ψ₂ = u, i.e. ψ₂ = −Z⁻ᵀ R u (on saturated arcs the torque then
-      sits exactly on its bound);
-    * ψ₁ from ψ̇₂ = −∂H/∂v (Eq. 30), which is linear in ψ₁: ψ₁ = −ψ̇₂ −
-      ∂H/∂v|_{ψ₁=0}, with ψ̇₂ by finite differences on the mesh.
-
-    The alternative, integrating the costate equations backwards along the
-    direct motion (trapezoidal rule, terminal costate fitted to the stationarity
-    condition at the unsaturated nodes), was measured and converged less often
-    (Case 1 at 10 and 23.875 kg: 0 of 2 against 2 of 2; puma-track: 2 of 2 both).
-    The NLP's multipliers are no costates here: the direct method maximises the
-    payload, it does not minimise Eq. 11's cost.
-
-    Parameters
-    ----------
-    problem
-        The PMP problem at the payload to solve (its weights and scaling).
-    direct : maxload.direct.DirectResult
-        A direct solution (at that payload or near it).
-    nodes
-        Uniform mesh nodes of the guess [1].  Coarse is better: ψ̇₂ by finite
-        differences on a fine mesh amplifies the kinks of the direct torque, and
-        solve_bvp then refines far more (Case 1 at 23.875 kg: 41 nodes → 0.42 s,
-        225 nodes; 164 nodes → 1.45 s, 936 nodes).
-
-    Returns
-    -------
-    t : (nodes,) [s], y : (4m, nodes)
-    """
-    m = problem.m
-    t = np.linspace(0.0, problem.final_time, nodes)
-    tt = np.clip(t * direct.final_time / problem.final_time, 0.0, direct.final_time)
-    x = direct.state(tt)
-    q, v = x[:m], x[m:] * direct.final_time / problem.final_time
-    u = direct.torque(tt)
-    ev = problem.dynamics.evaluate(t, q, v, u, derivatives=False)
-    R = problem.R / problem.scale
-    p2 = -np.linalg.solve(np.transpose(ev.Z, (0, 2, 1)), (R @ u).T[:, :, None])[:, :, 0].T
-    y = np.vstack([q, v, np.zeros((m, nodes)), p2])
-    dp2_at_zero_p1 = problem.rhs(t, y)[3 * m :]
-    y[2 * m : 3 * m] = dp2_at_zero_p1 - np.gradient(p2, t, axis=1)
-    # the boundary states exactly (the direct solution meets them to its tolerance)
-    y[: 2 * m, 0] = problem.x0
-    y[: 2 * m, -1] = problem.xf
-    return t, y
-
-
 def solve_tpbvp(
     task: Task,
     payload: float,
@@ -648,9 +594,10 @@ def solve_tpbvp(
     payload
         Payload [kg].
     guess
-        Warm start: a previous result, a ``(t, y)`` pair in solver scaling, or a
-        :class:`maxload.direct.DirectResult` (turned into a guess by
-        :func:`guess_from_direct`).
+        Warm start: a previous result, a ``(t, y)`` pair in solver scaling, or
+        any object with a ``tpbvp_guess(problem) -> (t, y)`` method, such as a
+        :class:`maxload.direct.DirectResult` (see
+        :func:`maxload.direct.warm_start.guess_from_direct`).
     final_time
         Override the task's t_f [s] (the base motion is re-timed).
     tol, max_nodes
@@ -673,10 +620,9 @@ def solve_tpbvp(
         Non-convergence is a status (``success = False``), never an exception.
     """
     t_start = time.perf_counter()
-    problem = task.problem(payload, final_time=final_time, bounds=bounds)
+    problem = build_problem(task, payload, final_time=final_time, bounds=bounds)
     tol = task.solver.tol if tol is None else tol
     max_nodes = task.solver.max_nodes if max_nodes is None else max_nodes
-    from maxload.direct import DirectResult  # here: maxload.direct imports this module
 
     g = None
     if isinstance(guess, TPBVPResult):
@@ -686,8 +632,8 @@ def solve_tpbvp(
             g = coarsen_guess(guess.raw, task.solver.warm_nodes)
         if abs(g[0][-1] - problem.final_time) > 1e-12:
             g = rescale_guess(g, problem.final_time)
-    elif isinstance(guess, DirectResult):
-        g = guess_from_direct(problem, guess)
+    elif hasattr(guess, "tpbvp_guess"):
+        g = guess.tpbvp_guess(problem)
     elif guess is not None:
         g = guess
     eps = task.accuracy.epsilon
@@ -716,6 +662,45 @@ def solve_tpbvp(
         out.solve_time,
     )
     return out
+
+
+def solution_control(
+    task, result: TPBVPResult, t: np.ndarray, problem: PMPProblem | None = None
+) -> np.ndarray:
+    """The solution's torque at times t, (m, N) [N·m], from the state–costate interpolant.
+
+    Eq. 32 (:meth:`PMPProblem.control`) with Z = M_nr,nr⁻¹ formed node-stacked exactly as
+    :meth:`ReducedDynamics.evaluate` forms it (the same numbers), without its RNEA pass.
+
+    Parameters
+    ----------
+    task
+        The task.
+    result
+        The TPBVP solution.
+    t : (N,) [s]
+    problem
+        ``build_problem(task, result.payload, final_time=result.final_time)`` if already built.
+    """
+    if problem is None:
+        problem = build_problem(task, result.payload, final_time=result.final_time)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    m = problem.m
+    y = result.raw.sol(t)
+    robot = problem.dynamics.robot
+    model, data = robot.model, robot.data
+    Q = np.empty((t.size, robot.nq))
+    Q[:, robot.base_q] = problem.dynamics.base_states(t)[0].T
+    Q[:, robot.arm_q] = y[:m].T
+    Mf = np.empty((t.size, robot.nv, robot.nv))
+    crba = pin.crba
+    for k in range(t.size):
+        Mf[k] = crba(model, data, Q[k])
+    arm = _index_slice(robot.arm_v)
+    Mnn = Mf[:, arm][:, :, arm]
+    iu = np.triu_indices(m, 1)
+    Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
+    return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
 
 
 def package_result(

@@ -12,13 +12,13 @@
 * ``payload_vs_final_time``: the maximum payload of a time study (Table V).
 
 Every function takes a solution with the fields of
-:class:`~maxload.bvp.TPBVPResult` (``t``, ``q``, ``v``, ``u``, ``upper``,
+:class:`~maxload.indirect.bvp.TPBVPResult` (``t``, ``q``, ``v``, ``u``, ``upper``,
 ``lower``, ``base_force``, ``base_upper``, ``base_lower``, ``payload``,
 ``final_time``): a live result or a
-:class:`~maxload.report.SavedTrajectory`.  matplotlib is imported inside the
-functions (``import maxload.plots`` stays light and needs no display); figures
+:class:`~maxload.results.report.SavedTrajectory`.  matplotlib is imported inside the
+functions (``import maxload.show.plots`` stays light and needs no display); figures
 are :class:`matplotlib.figure.Figure` objects outside pyplot's registry, and
-files are written atomically (:func:`maxload.report.atomic_writer`).
+files are written atomically (:func:`maxload._files.atomic_writer`).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from maxload.report import atomic_writer
+from maxload._files import atomic_writer
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -283,7 +283,7 @@ def path_figure(traj: Any, task: Task) -> Figure:
     :func:`maxload.task.configuration` at t = 0, t_f/4, t_f/2, 3t_f/4, t_f; the
     base's box visuals (from the URDF) are outlined at the same instants.
     """
-    from maxload.report import task_at
+    from maxload.results.report import task_at
     from maxload.task import configuration
 
     task = task_at(task, traj.final_time)
@@ -414,8 +414,8 @@ def write_figures(
     Parameters
     ----------
     traj
-        A :class:`~maxload.bvp.TPBVPResult`, a result with a ``.solution``, or a
-        :class:`~maxload.report.SavedTrajectory`.
+        A :class:`~maxload.indirect.bvp.TPBVPResult`, a result with a ``.solution``, or a
+        :class:`~maxload.results.report.SavedTrajectory`.
     task
         The task solved.
     """

@@ -44,7 +44,7 @@ def urdf_directory() -> Path:
     In an installed wheel they sit in ``maxload/urdf``; in a source checkout
     (editable install) in the repository's top-level ``urdf/``.
     """
-    here = Path(__file__).resolve().parent
+    here = Path(__file__).resolve().parents[1]  # the maxload package
     for candidate in (here / "urdf", here.parents[1] / "urdf"):
         if candidate.is_dir():
             return candidate
@@ -140,7 +140,8 @@ class Robot:
     base_q, base_v, arm_q, arm_v : (k,) int arrays
         Index sets into ``q`` and ``v`` of the base and arm joints.
     payload : float
-        Current payload mass [kg].
+        The payload mass this robot carries [kg] (0 for a robot from a URDF; see
+        :meth:`at_payload`).
     """
 
     def __init__(
@@ -314,31 +315,33 @@ class Robot:
         self.model.gravity = pin.Motion(arr, np.zeros(3))
 
     # ------------------------------------------------------------------ payload
-    def set_payload(self, mass: float) -> None:
-        """Put a point mass at the payload frame.
+    def at_payload(self, mass: float) -> Robot:
+        """This robot carrying a point mass at the payload frame, as a new object.
 
-        The payload joint's inertia becomes its *original* inertia plus the
-        point mass each call, so repeated calls never accumulate.
+        The new robot has its own Pinocchio model and data: its payload joint's
+        inertia is the *original* inertia plus the point mass.  ``self`` is left
+        unchanged, so robots at different payloads can be evaluated interleaved.
 
         Parameters
         ----------
         mass
             Payload [kg], finite and ≥ 0.
+
+        Returns
+        -------
+        Robot
+            A robot whose :attr:`payload` is ``mass``.
         """
-        if isinstance(mass, bool):
-            raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
-        try:
-            m = float(mass)
-        except (TypeError, ValueError):
-            raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]") from None
-        if not math.isfinite(m) or m < 0.0:
-            raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
+        m = check_payload(mass)
+        other = self._clone()
         inertia = self._original_inertia.copy()
         if m > 0.0:
             point = pin.Inertia(m, self._payload_placement.translation.copy(), np.zeros((3, 3)))
             inertia = inertia + point
-        self.model.inertias[self.payload_joint_id] = inertia
-        self.payload = m
+        other.model.inertias[other.payload_joint_id] = inertia
+        other.data = other.model.createData()
+        other.payload = m
+        return other
 
     # ----------------------------------------------------------------- dynamics
     def _qv(self, q: np.ndarray, v: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -421,8 +424,7 @@ class Robot:
         """The zero configuration, (nq,)."""
         return pin.neutral(self.model)
 
-    def copy(self) -> Robot:
-        """An independent copy (its own model and data) carrying the same payload."""
+    def _clone(self) -> Robot:
         other = Robot(
             self.model.copy(),
             payload_frame=self.payload_frame,
@@ -432,14 +434,30 @@ class Robot:
             name=self.name,
         )
         other._original_inertia = self._original_inertia.copy()
-        other.set_payload(self.payload)
         return other
+
+    def copy(self) -> Robot:
+        """An independent copy (its own model and data) carrying the same payload."""
+        return self.at_payload(self.payload)
 
     def __repr__(self) -> str:
         return (
             f"Robot({self.name!r}, base={list(self.base_joints)}, arm={list(self.arm_joints)}, "
             f"payload_frame={self.payload_frame!r}, payload={self.payload:g} kg)"
         )
+
+
+def check_payload(mass: object) -> float:
+    """``mass`` as a finite float ≥ 0 [kg]; InvalidValueError naming ``payload`` otherwise."""
+    if isinstance(mass, bool):
+        raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
+    try:
+        m = float(mass)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]") from None
+    if not math.isfinite(m) or m < 0.0:
+        raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
+    return m
 
 
 def load_robot(name: str) -> Robot:

@@ -1,6 +1,6 @@
 """Direct transcription of the maximum-payload problem: one NLP solved by IPOPT (issue 6).
 
-The indirect method (§4, :mod:`maxload.search`) fixes the payload, solves the
+The indirect method (§4, :mod:`maxload.search.payload`) fixes the payload, solves the
 Pontryagin TPBVP of a smooth surrogate cost (Eq. 25–33) and grows the payload
 (Fig. 1).  The direct method states the paper's *original* problem (§3,
 Eq. 11–14) as a single nonlinear programme and lets an NLP solver find the
@@ -74,7 +74,7 @@ unchanged).
 scipy's ``trust-constr`` would also serve, but it is a pure-Python trust-region
 interior point with projected conjugate gradients, much slower on NLPs of a few
 thousand variables; SLSQP factors dense matrices.  CasADi is imported only when
-a problem is solved, so ``import maxload.direct`` stays light.
+a problem is solved, so ``import maxload.direct.nlp`` stays light.
 """
 
 from __future__ import annotations
@@ -87,21 +87,17 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 
-from maxload.bvp import TPBVPResult
+from maxload.base_motion import quintic
+from maxload.direct.warm_start import guess_from_direct
 from maxload.errors import InvalidValueError
-from maxload.redundancy import quintic
-from maxload.verification import (
-    BOUND_TOLERANCE,
-    FINAL_ERROR_TOLERANCE,
-    Verification,
-    solution_control,
-)
+from maxload.indirect.bvp import TPBVPResult, solution_control
+from maxload.indirect.pmp import build_problem
 
 if TYPE_CHECKING:
-    from maxload.robot import Robot
+    from maxload.indirect.pmp import PMPProblem
+    from maxload.model.robot import Robot
     from maxload.task import Task
 
 log = logging.getLogger(__name__)
@@ -116,9 +112,6 @@ DEFAULT_NODES = 100
 DIRECT_TOLERANCE = 1e-8
 #: Relative forward-difference step of the Hessian of the Lagrangian [1].
 FD_STEP = 1e-7
-#: Integration tolerances of :func:`verify_direct`.
-REPLAY_RTOL = 1e-10
-REPLAY_ATOL = 1e-12
 
 #: IPOPT return statuses → (status code, success).
 _IPOPT_STATUS: dict[str, tuple[int, bool]] = {
@@ -233,6 +226,13 @@ class DirectResult:
         """The arm acceleration interpolated like :meth:`torque`, (m,) or (m, N) [rad/s²]."""
         return _piecewise(self.t, self.a, self.method, t)
 
+    def tpbvp_guess(self, problem: PMPProblem) -> tuple[np.ndarray, np.ndarray]:
+        """A TPBVP guess ``(t, y)`` in ``problem``'s scaling from this solution.
+
+        See :func:`maxload.direct.warm_start.guess_from_direct`.
+        """
+        return guess_from_direct(problem, self)
+
     def state(self, t: float | np.ndarray) -> np.ndarray:
         """x = [q, v] at times t by cubic Hermite interpolation, (2m,) or (2m, N)."""
         spline = CubicHermiteSpline(
@@ -324,11 +324,7 @@ class DirectTranscription:
         self.m = m = robot.n_arm
         self.final_time = tf = float(task.final_time)
         # robot copies carrying 0 kg, 1 kg and the current iterate's payload
-        self._robots = [robot.copy(), robot.copy(), robot.copy()]
-        self._robots[0].set_payload(0.0)
-        self._robots[1].set_payload(1.0)
-        self._mp_robot = self._robots[2]
-        self._mp_robot.set_payload(0.0)
+        self._robots = [robot.at_payload(0.0), robot.at_payload(1.0), robot.at_payload(0.0)]
         self.P = P = self.nodes if method == "trapezoidal" else 2 * self.nodes - 1
         self.t = np.linspace(0.0, tf, P)
         self.h = tf / (self.nodes - 1)
@@ -483,7 +479,7 @@ class DirectTranscription:
     def initial_guess(self, warm_start: TPBVPResult | DirectResult | None = None) -> np.ndarray:
         """w₀: the rest-to-rest quintic from x₀ to x_f at m_p,min, or a previous solution.
 
-        A :class:`~maxload.bvp.TPBVPResult` is interpolated with solve_bvp's
+        A :class:`~maxload.indirect.bvp.TPBVPResult` is interpolated with solve_bvp's
         interpolant; its torque (Eq. 32) is turned into accelerations by the
         reduced dynamics at its payload.  A :class:`DirectResult` (another mesh
         or scheme) is interpolated by :meth:`DirectResult.state` and
@@ -506,7 +502,7 @@ class DirectTranscription:
             y = warm_start.raw.sol(t)
             q, v = y[:m], y[m : 2 * m]
             u = solution_control(task, warm_start, t)
-            problem = task.problem(warm_start.payload)
+            problem = build_problem(task, warm_start.payload)
             a = problem.dynamics.evaluate(t, q, v, u, derivatives=False).a
             return self.pack(warm_start.payload, q, v, a)
         raise InvalidValueError(
@@ -527,8 +523,8 @@ class DirectTranscription:
 
     def _set_payload(self, mp: float) -> None:
         mp = max(float(mp), 0.0)
-        if mp != self._mp_robot.payload:
-            self._mp_robot.set_payload(mp)
+        if mp != self._robots[2].payload:
+            self._robots[2] = self._robots[2].at_payload(mp)
 
     def _rnea_derivatives(
         self,
@@ -971,147 +967,6 @@ def _package(
     )
 
 
-# ----------------------------------------------------------------- replay
-@dataclass
-class DirectVerification(Verification):
-    """Outcome of :func:`verify_direct`: :class:`~maxload.verification.Verification` plus
-    the bound checks at the collocation points.
-
-    The NLP imposes the torque bounds at its collocation points only; between
-    them the scheme's torque (linear or quadratic) may leave the bounds.  The
-    inherited ``bound_violation``, ``simulated_bound_violation`` and
-    ``base_bound_violation`` are measured on the fine grid (between points too);
-    the fields below at the collocation points.
-
-    Attributes
-    ----------
-    point_bound_violation : float
-        Largest relative violation max(u − U⁺(v), U⁻(v) − u, 0) / K₁ of the arm
-        torques at the collocation points [1].
-    point_base_bound_violation : float
-        The same for the base drive (0 when the task gives no base bounds) [1].
-    """
-
-    point_bound_violation: float = 0.0
-    point_base_bound_violation: float = 0.0
-
-    def to_dict(self) -> dict:
-        out = super().to_dict()
-        out["point_bound_violation"] = float(self.point_bound_violation)
-        out["point_base_bound_violation"] = float(self.point_base_bound_violation)
-        return out
-
-
-def verify_direct(
-    result: DirectResult,
-    task: Task | None = None,
-    grid_points: int = 2001,
-    *,
-    final_tolerance: float = FINAL_ERROR_TOLERANCE,
-) -> DirectVerification:
-    """Replay a direct solution open loop and check it (the counterpart of :func:`~maxload.verify`).
-
-    The torque the scheme assumes (:meth:`DirectResult.torque`: linear or
-    quadratic between collocation points) drives the reduced dynamics at the
-    result's payload from x₀, integrated interval by interval with DOP853
-    (rtol :data:`REPLAY_RTOL`), so the kinks of the control never fall inside
-    a step.  The final-state error against x_f shrinks with the mesh (second
-    order for the trapezoidal scheme; faster for Hermite–Simpson away from
-    switches).
-
-    Parameters
-    ----------
-    result
-        A direct solution.
-    task
-        Its task (default: the bundled task of ``result.task_name``).
-    grid_points
-        Points of the fine time grid for the bound checks between collocation points.
-    final_tolerance
-        Largest admissible final-state error [rad, rad/s, m, m/s].
-
-    Returns
-    -------
-    DirectVerification
-        ``passed`` when the final error is ≤ ``final_tolerance`` and the arm
-        and base bounds hold at the collocation points within
-        :data:`~maxload.verification.BOUND_TOLERANCE` of the stall torque (the
-        fine-grid violations are reported, not judged: they are the
-        discretisation's, and shrink with the mesh for the trapezoidal scheme).
-    """
-    if task is None:
-        from maxload.task import load_task
-
-        task = load_task(result.task_name)
-    m = result.q.shape[0]
-    problem = task.problem(result.payload, final_time=result.final_time)
-    dyn = problem.dynamics
-    breaks = result.t if result.method == "trapezoidal" else result.t[::2]
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        return dyn.f(t, x, result.torque(t))
-
-    x = problem.x0.copy()
-    pieces = []
-    for k in range(breaks.size - 1):
-        sol = solve_ivp(
-            rhs,
-            (breaks[k], breaks[k + 1]),
-            x,
-            method="DOP853",
-            rtol=REPLAY_RTOL,
-            atol=REPLAY_ATOL,
-            dense_output=True,
-        )
-        if not sol.success:
-            return DirectVerification(
-                False,
-                np.inf,
-                np.full(2 * m, np.nan),
-                np.inf,
-                np.inf,
-                np.inf,
-                grid_points,
-                f"forward integration failed at t = {breaks[k]:.4g} s: {sol.message}",
-                np.inf,
-                np.inf,
-            )
-        pieces.append(sol.sol)
-        x = sol.y[:, -1]
-    grid = np.union1d(np.linspace(0.0, result.final_time, grid_points), result.t)
-    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
-    xs = np.empty((2 * m, grid.size))
-    for i in np.unique(k):
-        sel = k == i
-        xs[:, sel] = pieces[i](grid[sel])
-    u = result.torque(grid)
-    own_v = result.state(grid)[m:]
-    final_error = float(np.max(np.abs(x - problem.xf)))
-    viol = float(np.max(task.actuators.violation(u, own_v)))
-    sim_viol = float(np.max(task.actuators.violation(u, xs[m:])))
-    point_viol = float(np.max(task.actuators.violation(result.u, result.v)))
-    base_viol = point_base = 0.0
-    if task.base_actuators is not None and task.robot.n_base:
-        bf = dyn.base_force(grid, xs[:m], xs[m:], u)
-        base_viol = float(np.max(task.base_actuators.violation(bf, dyn.base_states(grid)[1])))
-        vr = dyn.base_states(result.t)[1]
-        point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
-    passed = (
-        final_error <= final_tolerance
-        and point_viol <= BOUND_TOLERANCE
-        and point_base <= BOUND_TOLERANCE
-    )
-    msg = (
-        f"final error {final_error:.2e} (≤ {final_tolerance:g}); bound violation at the "
-        f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
-        f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
-        f"on the simulated motion, {base_viol:.2e} for the base drive"
-    )
-    return DirectVerification(
-        passed, final_error, x, viol, sim_viol, base_viol, grid.size, msg, point_viol, point_base
-    )
-
-
 __all__ = [
     "DEFAULT_NODES",
     "DIRECT_TOLERANCE",
@@ -1119,7 +974,5 @@ __all__ = [
     "METHODS",
     "DirectResult",
     "DirectTranscription",
-    "DirectVerification",
     "max_payload_direct",
-    "verify_direct",
 ]

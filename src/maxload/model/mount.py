@@ -2,7 +2,7 @@
 
 :func:`mount` reads an arm's URDF (a file, or an example-robot-data name such
 as ``"ur5"`` or ``"panda"``) with yourdfpy, puts it on one of two bases and
-writes a new URDF that :class:`maxload.robot.Robot` loads:
+writes a new URDF that :class:`maxload.model.robot.Robot` loads:
 
 ``"planar"``
     Three 1-DoF virtual joints ``base_x`` (prismatic along world X),
@@ -40,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from maxload.errors import InvalidValueError, RobotFileError, UnknownNameError
-from maxload.robot import Robot, read_urdf_text
+from maxload.model.robot import Robot, read_urdf_text
 
 if TYPE_CHECKING:  # yourdfpy imports trimesh (about a second); load it only when mounting
     import yourdfpy

@@ -1,0 +1,5 @@
+"""The ``maxload`` command line."""
+
+from maxload.cli.main import main
+
+__all__ = ["main"]
