@@ -41,7 +41,6 @@ Example (the bundled ``wheeled-2link`` task)::
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -51,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from maxload._checks import DIAGONAL_R_REASON, TableReader, is_diagonal, short_repr
 from maxload.base_motion import (
     BaseMotion,
     DifferentialDrive,
@@ -97,173 +97,6 @@ def bundled_tasks() -> dict[str, str]:
             data = tomllib.loads(entry.read_text(encoding="utf-8"))
             out[entry.name[:-5]] = str(data.get("description", ""))
     return out
-
-
-# ------------------------------------------------------------ field readers
-def _short(value: Any, limit: int = 80) -> str:
-    """``repr(value)``, cut to ``limit`` characters (huge integers, long strings)."""
-    try:
-        text = repr(value)
-    except ValueError:  # an integer with more digits than repr allows
-        return f"an integer of {value.bit_length()} bits"
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-class _Reader:
-    """Typed access to a TOML table with errors that name the dotted field."""
-
-    def __init__(self, table: Any, prefix: str, source: str | None) -> None:
-        if not isinstance(table, dict):
-            raise TaskError(
-                prefix or "task", f"expected a table, got {type(table).__name__}", source
-            )
-        self.table = table
-        self.prefix = prefix
-        self.source = source
-        self.used: set[str] = set()
-
-    def name(self, key: str) -> str:
-        return f"{self.prefix}.{key}" if self.prefix else key
-
-    def err(self, key: str, msg: str) -> TaskError:
-        return TaskError(self.name(key), msg, self.source)
-
-    def has(self, key: str) -> bool:
-        return key in self.table
-
-    def get(self, key: str, default: Any = ..., kind: str = "any") -> Any:
-        self.used.add(key)
-        if key not in self.table:
-            if default is ...:
-                raise self.err(key, "missing (required)")
-            return default
-        return self.table[key]
-
-    def number(
-        self,
-        key: str,
-        default: Any = ...,
-        minimum: float | None = None,
-        strict: bool = False,
-        maximum: float | None = None,
-        max_abs: float | None = None,
-    ) -> float:
-        val = self.get(key, default)
-        if val is None:
-            return val
-        if isinstance(val, bool) or not isinstance(val, int | float):
-            raise self.err(key, f"expected a number, got {type(val).__name__} {_short(val)}")
-        try:
-            val = float(val)
-        except OverflowError:
-            raise self.err(key, f"expected a finite number, got {_short(val)}") from None
-        if not math.isfinite(val):
-            raise self.err(key, f"expected a finite number, got {val}")
-        if minimum is not None and (val < minimum or (strict and val == minimum)):
-            op = ">" if strict else "≥"
-            raise self.err(key, f"expected a number {op} {minimum:g}, got {val:g}")
-        if maximum is not None and val > maximum:
-            raise self.err(key, f"expected a number ≤ {maximum:g}, got {val:g}")
-        if max_abs is not None and abs(val) > max_abs:
-            raise self.err(key, f"expected a number of magnitude ≤ {max_abs:g}, got {val:g}")
-        return val
-
-    def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
-        val = self.get(key, default)
-        if isinstance(val, bool) or not isinstance(val, int):
-            raise self.err(key, f"expected an integer, got {type(val).__name__} {_short(val)}")
-        if val < minimum:
-            raise self.err(key, f"expected an integer ≥ {minimum}, got {_short(val)}")
-        return int(val)
-
-    def string(self, key: str, default: Any = ...) -> str:
-        val = self.get(key, default)
-        if val is None:
-            return val
-        if not isinstance(val, str):
-            raise self.err(key, f"expected a string, got {type(val).__name__} {val!r}")
-        return val
-
-    def boolean(self, key: str, default: Any = ...) -> bool:
-        val = self.get(key, default)
-        if not isinstance(val, bool):
-            raise self.err(key, f"expected true or false, got {val!r}")
-        return val
-
-    def vector(
-        self,
-        key: str,
-        n: int | None = None,
-        default: Any = ...,
-        minimum: float | None = None,
-        strict: bool = False,
-        max_abs: float | None = None,
-    ) -> np.ndarray | None:
-        val = self.get(key, default)
-        if val is None:
-            return None
-        if isinstance(val, int | float) and not isinstance(val, bool) and n is not None:
-            val = [val] * n
-        if not isinstance(val, list) or not all(
-            isinstance(x, int | float) and not isinstance(x, bool) for x in val
-        ):
-            raise self.err(key, f"expected a list of numbers, got {_short(val)}")
-        try:
-            arr = np.asarray(val, dtype=float)
-        except OverflowError:
-            raise self.err(key, f"expected finite numbers, got {_short(val)}") from None
-        if n is not None and arr.size != n:
-            raise self.err(key, f"expected {n} numbers, got {arr.size}")
-        if not np.all(np.isfinite(arr)):
-            raise self.err(key, "expected finite numbers")
-        if minimum is not None and (np.any(arr < minimum) or (strict and np.any(arr == minimum))):
-            op = ">" if strict else "≥"
-            raise self.err(key, f"expected numbers {op} {minimum:g}, got {_short(val)}")
-        if max_abs is not None and np.any(np.abs(arr) > max_abs):
-            raise self.err(
-                key, f"expected numbers of magnitude ≤ {max_abs:g}, got {_short(arr.tolist())}"
-            )
-        return arr
-
-    def matrix(
-        self, key: str, n: int, default: Any = ..., max_abs: float | None = None
-    ) -> np.ndarray:
-        """A weight: a number (times identity), n diagonal entries or an n×n matrix."""
-        val = self.get(key, default)
-        if isinstance(val, int | float) and not isinstance(val, bool):
-            try:
-                arr = np.eye(n) * float(val)
-            except OverflowError:
-                raise self.err(key, f"expected a finite number, got {_short(val)}") from None
-        elif isinstance(val, list) and val and all(isinstance(r, list) for r in val):
-            if any(isinstance(x, bool) for r in val for x in r):
-                raise self.err(key, "expected a matrix of numbers")
-            try:
-                arr = np.asarray(val, dtype=float)
-            except (TypeError, ValueError, OverflowError):
-                raise self.err(key, "expected a matrix of (finite) numbers") from None
-            if arr.shape != (n, n):
-                raise self.err(key, f"expected an {n}×{n} matrix, got shape {arr.shape}")
-        else:
-            arr = np.diag(self.vector(key, n, default))
-        if not np.all(np.isfinite(arr)):
-            raise self.err(key, "expected finite numbers")
-        if max_abs is not None and np.any(np.abs(arr) > max_abs):
-            raise self.err(key, f"expected entries of magnitude ≤ {max_abs:g}")
-        if not np.allclose(arr, arr.T):
-            raise self.err(key, "expected a symmetric matrix")
-        return arr
-
-    def table_of(self, key: str, required: bool = False) -> _Reader | None:
-        val = self.get(key, ... if required else None)
-        if val is None:
-            return None
-        return _Reader(val, self.name(key), self.source)
-
-    def check_unknown(self, allowed: set[str]) -> None:
-        extra = sorted(set(self.table) - allowed)
-        if extra:
-            raise self.err(extra[0], f"unknown field; expected one of {sorted(allowed)}")
 
 
 # ----------------------------------------------------------------- the task
@@ -472,7 +305,7 @@ def task_from_toml(text: str, source: str = "<string>", base_dir: Path | None = 
 
 def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = None) -> Task:
     """Validate a task given as a (TOML-like) dictionary; see :func:`load_task`."""
-    top = _Reader(doc, "", source)
+    top = TableReader(doc, "", source)
     top.check_unknown(_TOP_KEYS)
     name = top.string("name", "task")
     description = top.string("description", "")
@@ -538,7 +371,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
             isinstance(a, str) and a in _AXES for a in axes_names
         ):
             raise bt.err(
-                "axes", f"expected a list drawn from 'x', 'y', 'z', got {_short(axes_names)}"
+                "axes", f"expected a list drawn from 'x', 'y', 'z', got {short_repr(axes_names)}"
             )
         if len(axes_names) != m:
             raise bt.err("axes", f"expected {m} axes (one per arm joint), got {len(axes_names)}")
@@ -553,7 +386,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
             raise bt.err(
                 "branch",
                 f"expected a table arm-joint = 1 or -1 (joints: "
-                f"{list(robot.arm_joints)}), got {_short(branch_tab)}",
+                f"{list(robot.arm_joints)}), got {short_repr(branch_tab)}",
             )
         branch = IKBranch(dict(branch_tab))
         seed = bt.vector("seed", m, default=None, max_abs=MAX_COORDINATE)
@@ -588,17 +421,11 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
                 + ("definite" if pd else "semidefinite")
                 + f" weight, eigenvalues {eig.tolist()}",
             )
-    # Eq. 32 clips each joint's unconstrained torque to its own bounds; that is the
-    # minimiser of H over the torque box only when R is diagonal.
-    if np.any(R != np.diag(np.diag(R))):
-        raise ct.err(
-            "R",
-            "expected a diagonal weight: with actuator bounds the per-joint clip of Eq. 32 "
-            "minimises the Hamiltonian only for diagonal R (give n numbers)",
-        )
+    if not is_diagonal(R):
+        raise ct.err("R", f"expected a diagonal weight: {DIAGONAL_R_REASON} (give n numbers)")
 
     # accuracy
-    at = top.table_of("accuracy") or _Reader({}, "accuracy", source)
+    at = top.table_of("accuracy") or TableReader({}, "accuracy", source)
     at.check_unknown({"Wp", "Wv", "epsilon"})
     accuracy = Accuracy(
         Wp=at.vector("Wp", m, default=[1.0] * m, minimum=0.0, max_abs=MAX_CONSTANT),
@@ -607,7 +434,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     )
 
     # search
-    st = top.table_of("search") or _Reader({}, "search", source)
+    st = top.table_of("search") or TableReader({}, "search", source)
     st.check_unknown(set(SearchSettings.__dataclass_fields__))
     d = SearchSettings()
     search = SearchSettings(
@@ -624,7 +451,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     if search.payload_max <= search.payload_min:
         raise st.err("payload_max", "expected payload_max > payload_min")
 
-    sv = top.table_of("solver") or _Reader({}, "solver", source)
+    sv = top.table_of("solver") or TableReader({}, "solver", source)
     sv.check_unknown(set(SolverSettings.__dataclass_fields__))
     ds = SolverSettings()
     solver = SolverSettings(
@@ -655,13 +482,13 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     )
 
 
-def _names(reader: _Reader, val: Any) -> list[str]:
+def _names(reader: TableReader, val: Any) -> list[str]:
     if not isinstance(val, list) or not all(isinstance(x, str) for x in val):
         raise reader.err("base_joints", f"expected a list of joint names, got {val!r}")
     return val
 
 
-def _base_motion(bt: _Reader | None, robot: Robot, final_time: float) -> BaseMotion:
+def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> BaseMotion:
     if bt is None:
         if robot.n_base:
             raise TaskError(
@@ -704,7 +531,7 @@ def _base_motion(bt: _Reader | None, robot: Robot, final_time: float) -> BaseMot
         raise TaskError("base_motion", str(exc), bt.source) from None
 
 
-def _actuators(at: _Reader, n: int) -> DCMotorBounds:
+def _actuators(at: TableReader, n: int) -> DCMotorBounds:
     at.check_unknown({"k1", "k2", "stall_torque", "no_load_speed", "bound"})
     big = MAX_CONSTANT
     if at.has("k1"):

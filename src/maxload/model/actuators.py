@@ -12,17 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from maxload._checks import float_vector
 from maxload.errors import InvalidValueError
-
-
-def _vector(name: str, value: Sequence[float] | float, n: int | None = None) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.ndim != 1 or (n is not None and arr.shape != (n,)):
-        shape = f"({n},)" if n is not None else "a vector"
-        raise InvalidValueError(name, value, f"shape {shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidValueError(name, value, "finite numbers")
-    return arr
 
 
 @dataclass(frozen=True)
@@ -41,8 +32,8 @@ class DCMotorBounds:
     k2: np.ndarray
 
     def __post_init__(self) -> None:
-        k1 = _vector("k1", self.k1)
-        k2 = _vector("k2", self.k2, k1.size)
+        k1 = float_vector("k1", self.k1)
+        k2 = float_vector("k2", self.k2, k1.size)
         if np.any(k1 <= 0):
             raise InvalidValueError("k1", self.k1, "stall torques > 0 [N·m]")
         if np.any(k2 < 0):
@@ -55,8 +46,8 @@ class DCMotorBounds:
         cls, stall_torque: Sequence[float], no_load_speed: Sequence[float]
     ) -> DCMotorBounds:
         """Bounds from stall torques τ_s [N·m] and no-load speeds ω_s [rad/s]."""
-        ts = _vector("stall_torque", stall_torque)
-        ws = _vector("no_load_speed", no_load_speed, ts.size)
+        ts = float_vector("stall_torque", stall_torque)
+        ws = float_vector("no_load_speed", no_load_speed, ts.size)
         if np.any(ts <= 0):
             raise InvalidValueError("stall_torque", stall_torque, "stall torques > 0 [N·m]")
         if np.any(ws <= 0):
@@ -66,7 +57,7 @@ class DCMotorBounds:
     @classmethod
     def constant(cls, bound: Sequence[float]) -> DCMotorBounds:
         """Speed-independent symmetric bounds ``|u| ≤ bound`` [N·m]."""
-        b = _vector("bound", bound)
+        b = float_vector("bound", bound)
         if np.any(b <= 0):
             raise InvalidValueError("bound", bound, "bounds > 0 [N·m]")
         return cls(b, np.zeros_like(b))

@@ -11,7 +11,6 @@ here is hand-derived.
 from __future__ import annotations
 
 import logging
-import math
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from maxload._checks import check_payload
 from maxload.errors import InvalidValueError, RobotFileError, UnknownNameError
 
 log = logging.getLogger(__name__)
@@ -445,19 +445,6 @@ class Robot:
             f"Robot({self.name!r}, base={list(self.base_joints)}, arm={list(self.arm_joints)}, "
             f"payload_frame={self.payload_frame!r}, payload={self.payload:g} kg)"
         )
-
-
-def check_payload(mass: object) -> float:
-    """``mass`` as a finite float ≥ 0 [kg]; InvalidValueError naming ``payload`` otherwise."""
-    if isinstance(mass, bool):
-        raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
-    try:
-        m = float(mass)  # type: ignore[arg-type]
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]") from None
-    if not math.isfinite(m) or m < 0.0:
-        raise InvalidValueError("payload", mass, "a finite mass ≥ 0 [kg]")
-    return m
 
 
 def load_robot(name: str) -> Robot:
