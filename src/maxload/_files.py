@@ -134,4 +134,12 @@ def write_text(path: str | os.PathLike[str], text: str) -> Path:
     return Path(path)
 
 
-__all__ = ["atomic_writer", "dumps", "jsonable", "write_bytes", "write_json", "write_npz", "write_text"]
+__all__ = [
+    "atomic_writer",
+    "dumps",
+    "jsonable",
+    "write_bytes",
+    "write_json",
+    "write_npz",
+    "write_text",
+]
