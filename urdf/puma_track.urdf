@@ -72,7 +72,10 @@
     <inertial>
       <origin xyz="0 0 0.2" rpy="0 0 0"/>
       <mass value="12.0"/>
-      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0.2"/>
+      <!-- Table IV gives izz only. Link 1 turns about the vertical alone (the track
+           only translates it), so ixx and iyy never enter the dynamics; they are
+           set to izz / 2 (a disc about z) so the tensor is a rigid body's. -->
+      <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.2"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.2" rpy="0 0 0"/>

@@ -78,6 +78,34 @@ def check_payload(mass: object) -> float:
     return m
 
 
+#: Smallest accuracy e of the payload search [kg]: finer brackets than this are below
+#: the solver's own resolution, and the trial payloads are kept to 10 decimals.
+ACCURACY_MIN_KG = 1e-6
+#: Smallest accuracy of the minimum-time search [s].
+ACCURACY_MIN_S = 1e-6
+
+
+def check_search_steps(
+    step: float, accuracy: float, step_name: str, accuracy_name: str, minimum: float
+) -> None:
+    """Check a bisection's first jump against its accuracy (both > 0).
+
+    Fig. 1 halves the jump until it is below the accuracy, so a first jump
+    smaller than the accuracy would stop before any bracket exists.
+
+    Raises
+    ------
+    InvalidValueError
+        ``accuracy`` below ``minimum``, or ``step`` below ``accuracy``.
+    """
+    if not accuracy >= minimum:
+        raise InvalidValueError(accuracy_name, accuracy, f"an accuracy ≥ {minimum:g}")
+    if not step >= accuracy:
+        raise InvalidValueError(
+            step_name, step, f"a first jump ≥ {accuracy_name} = {accuracy:g} (Fig. 1 halves it)"
+        )
+
+
 #: Why R must be diagonal when the torques are bounded (Eq. 32).
 DIAGONAL_R_REASON = (
     "with actuator bounds the per-joint clip of Eq. 32 minimises the Hamiltonian only "
@@ -279,9 +307,12 @@ class TableReader:
 
 
 __all__ = [
+    "ACCURACY_MIN_KG",
+    "ACCURACY_MIN_S",
     "DIAGONAL_R_REASON",
     "TableReader",
     "check_payload",
+    "check_search_steps",
     "diagonal_matrix_required",
     "finite_array",
     "finite_scalar",

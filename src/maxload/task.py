@@ -50,7 +50,15 @@ from typing import Any
 
 import numpy as np
 
-from maxload._checks import DIAGONAL_R_REASON, TableReader, is_diagonal, short_repr
+from maxload._checks import (
+    ACCURACY_MIN_KG,
+    ACCURACY_MIN_S,
+    DIAGONAL_R_REASON,
+    TableReader,
+    check_search_steps,
+    is_diagonal,
+    short_repr,
+)
 from maxload.base_motion import (
     BaseMotion,
     DifferentialDrive,
@@ -298,6 +306,10 @@ def task_from_toml(text: str, source: str = "<string>", base_dir: Path | None = 
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise TaskError("toml", f"not valid TOML ({exc})", source) from None
+    except ValueError as exc:  # an integer beyond Python's digit limit
+        raise TaskError(
+            "toml", f"not a usable number ({str(exc).splitlines()[0]})", source
+        ) from None
     except RecursionError:
         raise TaskError("toml", "not valid TOML (nested too deeply)", source) from None
     return task_from_dict(doc, source=source, base_dir=base_dir)
@@ -398,6 +410,11 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         except MaxloadError as exc:
             raise TaskError("boundary", str(exc), source) from None
         tool_points = (p0, pf)
+    for key, q in (
+        ("q0" if bt.has("q0") else "tool0", q0),
+        ("qf" if bt.has("qf") else "toolf", qf),
+    ):
+        _check_joint_limits(robot, q, bt, key)
     x0 = np.concatenate([q0, v0])
     xf = np.concatenate([qf, vf])
 
@@ -450,6 +467,13 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     )
     if search.payload_max <= search.payload_min:
         raise st.err("payload_max", "expected payload_max > payload_min")
+    try:
+        check_search_steps(search.step, search.accuracy, "step", "accuracy", ACCURACY_MIN_KG)
+        check_search_steps(
+            search.time_step, search.time_accuracy, "time_step", "time_accuracy", ACCURACY_MIN_S
+        )
+    except InvalidValueError as exc:
+        raise st.err(exc.field, f"expected {exc.expected}, got {exc.value!r}") from None
 
     sv = top.table_of("solver") or TableReader({}, "solver", source)
     sv.check_unknown(set(SolverSettings.__dataclass_fields__))
@@ -547,6 +571,25 @@ def _actuators(at: TableReader, n: int) -> DCMotorBounds:
     if at.has("bound"):
         return DCMotorBounds.constant(at.vector("bound", n, minimum=0.0, strict=True, max_abs=big))
     raise at.err("k1", "missing: give k1 and k2, stall_torque and no_load_speed, or bound")
+
+
+#: Slack of the joint-limit check of the boundary configurations [rad or m].
+JOINT_LIMIT_SLACK = 1e-9
+
+
+def _check_joint_limits(robot: Robot, q_arm: np.ndarray, reader: TableReader, key: str) -> None:
+    """Raise a TaskError naming the joint when q_arm leaves the URDF's position limits.
+
+    Joints whose URDF gives no range (lower = upper) are not checked.
+    """
+    lower = robot.model.lowerPositionLimit[robot.arm_q]
+    upper = robot.model.upperPositionLimit[robot.arm_q]
+    for name, q, lo, up in zip(robot.arm_joints, q_arm, lower, upper, strict=True):
+        if lo < up and not (lo - JOINT_LIMIT_SLACK <= q <= up + JOINT_LIMIT_SLACK):
+            raise reader.err(
+                key,
+                f"joint {name!r} at {q:.6g} is outside its URDF limits [{lo:.6g}, {up:.6g}]",
+            )
 
 
 def configuration(task: Task, t: float, q_nr: np.ndarray) -> np.ndarray:

@@ -11,8 +11,6 @@ here is hand-derived.
 from __future__ import annotations
 
 import logging
-import re
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,6 +19,11 @@ import pinocchio as pin
 
 from maxload._checks import check_payload
 from maxload.errors import InvalidValueError, RobotFileError, UnknownNameError
+from maxload.model.urdf_checks import (
+    build_pinocchio_model,
+    check_urdf_xml,
+    read_urdf_text,
+)
 
 log = logging.getLogger(__name__)
 
@@ -31,11 +34,6 @@ BUNDLED_ROBOTS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "puma-track": ("puma_track.urdf", "tool", ("track",)),
     "single-link": ("single_link.urdf", "tool", ()),
 }
-
-#: Largest URDF we read [bytes]; a robot description is never this big.
-MAX_URDF_BYTES = 50_000_000
-
-_DTD_PATTERN = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 
 
 def urdf_directory() -> Path:
@@ -49,72 +47,6 @@ def urdf_directory() -> Path:
         if candidate.is_dir():
             return candidate
     raise RobotFileError(f"bundled URDF directory not found next to {here}")  # pragma: no cover
-
-
-def read_urdf_text(path: str | Path) -> str:
-    """Read and sanity-check a URDF file before any parser sees it.
-
-    Parameters
-    ----------
-    path
-        File to read.
-
-    Returns
-    -------
-    str
-        The XML text.
-
-    Raises
-    ------
-    RobotFileError
-        The file is missing, unreadable, too large, declares a DTD or entities
-        (the way of XML entity-expansion bombs; URDF never needs them), is not
-        well-formed XML, or has no ``<robot>`` root element.
-    """
-    p = Path(path)
-    try:
-        exists, is_file = p.exists(), p.is_file()
-        size = p.stat().st_size if is_file else 0
-    except (OSError, ValueError) as exc:  # a path too long for the OS, a NUL byte, ...
-        shown = str(p) if len(str(p)) <= 200 else str(p)[:197] + "..."
-        reason = getattr(exc, "strerror", None) or exc
-        raise RobotFileError(f"cannot access URDF path {shown}: {reason}") from None
-    if not exists:
-        raise RobotFileError(f"URDF file not found: {p}")
-    if not is_file:
-        raise RobotFileError(f"URDF path is not a file: {p}")
-    if size > MAX_URDF_BYTES:
-        raise RobotFileError(f"URDF file {p} is {size} bytes; at most {MAX_URDF_BYTES} expected")
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise RobotFileError(f"cannot read URDF file {p}: {exc.strerror or exc}") from None
-    return check_urdf_xml(raw, source=str(p))
-
-
-def check_urdf_xml(raw: bytes | str, source: str = "<string>") -> str:
-    """Check URDF text for safety and well-formedness; see :func:`read_urdf_text`."""
-    if isinstance(raw, str):
-        data = raw.encode("utf-8")
-    else:
-        try:
-            data = raw.decode("utf-8-sig").encode("utf-8")
-        except UnicodeDecodeError:
-            raise RobotFileError(f"{source}: not UTF-8 text (URDF files are UTF-8)") from None
-    if _DTD_PATTERN.search(data):
-        raise RobotFileError(
-            f"{source}: the URDF declares a DOCTYPE or ENTITY; URDF needs neither and "
-            "entity declarations can expand without bound, so maxload refuses them"
-        )
-    try:
-        root = ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise RobotFileError(f"{source}: malformed XML ({exc})") from None
-    if root.tag != "robot":
-        raise RobotFileError(f"{source}: root element is <{root.tag}>, expected <robot>")
-    if root.find("link") is None:
-        raise RobotFileError(f"{source}: a <robot> with no <link>")
-    return data.decode("utf-8", errors="replace")
 
 
 class Robot:
@@ -254,14 +186,15 @@ class Robot:
         name: str | None = None,
         urdf_path: Path | None = None,
         source: str = "<string>",
+        inertia_check: str = "strict",
     ) -> Robot:
-        """Load a robot from URDF text; see :meth:`from_urdf`."""
-        xml = check_urdf_xml(xml, source=source)
-        try:
-            model = pin.buildModelFromXML(xml)
-        except (RuntimeError, ValueError) as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotFileError(f"{source}: Pinocchio cannot build a model ({first})") from None
+        """Load a robot from URDF text; see :meth:`from_urdf`.
+
+        ``inertia_check`` is passed to
+        :func:`~maxload.model.urdf_checks.check_urdf_tree`.
+        """
+        xml = check_urdf_xml(xml, source=source, inertia_check=inertia_check)
+        model = build_pinocchio_model(xml, source)
         return cls(
             model,
             payload_frame=payload_frame,
@@ -418,7 +351,8 @@ class Robot:
         J = pin.computeFrameJacobian(
             self.model, self.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
-        return J[:3].copy()
+        # a one-column matrix comes back from the bindings as a 1-D array
+        return np.reshape(J, (6, self.nv))[:3].copy()
 
     def neutral(self) -> np.ndarray:
         """The zero configuration, (nq,)."""
