@@ -266,9 +266,42 @@ def test_unreadable_toml_file(tmp_path: Path) -> None:
     assert str(path) in str(info.value)
 
 
-def test_missing_actuators_table() -> None:
-    err = expect_task_error("actuators", drop_table(CASE1_TEXT, "actuators"))
-    assert "missing" in str(err)
+def test_missing_actuators_table_takes_the_urdf_limits() -> None:
+    """No [actuators]: each arm joint's DC-motor line runs through its URDF effort/velocity."""
+    task = task_from_toml(drop_table(CASE1_TEXT, "actuators"))
+    model, arm = task.robot.model, task.robot.arm_v
+    np.testing.assert_array_equal(task.actuators.k1, model.effortLimit[arm])
+    np.testing.assert_allclose(task.actuators.no_load_speed, model.velocityLimit[arm], rtol=1e-15)
+    assert task.actuator_sources == ("urdf", "urdf")
+    assert task.describe()["actuator_sources"] == {"joint1": "urdf", "joint2": "urdf"}
+    # Case 1's URDF limits are Table I's motors: the same bounds as the bundled task's table
+    bundled = load_task("wheeled-2link")
+    np.testing.assert_allclose(task.actuators.k1, bundled.actuators.k1, rtol=1e-12)
+    np.testing.assert_allclose(task.actuators.k2, bundled.actuators.k2, rtol=1e-3)
+    assert bundled.actuator_sources == ("task", "task")
+
+
+def test_missing_actuators_table_without_urdf_limits(tmp_path) -> None:
+    urdf = (urdf_directory() / "wheeled_2link.urdf").read_text()
+    (tmp_path / "r.urdf").write_text(urdf.replace('effort="12.21"', 'effort="0"'))
+    text = drop_table(CASE1_TEXT, "actuators").replace(
+        '[robot]\nname = "wheeled-2link"',
+        '[robot]\nurdf = "r.urdf"\nbase_joints = ["base_x", "base_y", "base_yaw"]',
+    )
+    path = tmp_path / "t.toml"
+    path.write_text(text)
+    with pytest.raises(TaskError) as info:
+        load_task(path)
+    assert "actuators" in str(info.value) and "joint2" in str(info.value)
+
+
+def test_per_joint_actuator_override() -> None:
+    text = drop_table(CASE1_TEXT, "actuators") + "\n[actuators.joint2]\nbound = 5.0\n"
+    task = task_from_toml(text)
+    assert task.actuator_sources == ("urdf", "task (per joint)")
+    assert task.actuators.k1[1] == 5.0 and task.actuators.k2[1] == 0.0
+    with pytest.raises(TaskError, match="actuators"):
+        task_from_toml(drop_table(CASE1_TEXT, "actuators") + "\n[actuators.elbow]\nbound = 5\n")
 
 
 def test_missing_final_time() -> None:

@@ -26,7 +26,7 @@ Example (the bundled ``wheeled-2link`` task)::
     [boundary]
     q0 = [1.554, 1.998]
     qf = [-0.858, 1.09]
-    [actuators]
+    [actuators]                 # omit for the URDF's effort/velocity limits
     k1 = [34.67, 12.21]
     k2 = [6.45, 2.4]
     [cost]
@@ -69,7 +69,7 @@ from maxload.base_motion import (
     inverse_kinematics,
 )
 from maxload.errors import InvalidValueError, MaxloadError, TaskError, UnknownNameError
-from maxload.model.actuators import DCMotorBounds
+from maxload.model.actuators import DCMotorBounds, bounds_from_table
 from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -187,6 +187,9 @@ class Task:
         Arm torque bounds (the TPBVP's controls).
     base_actuators : DCMotorBounds or None
         Bounds of the base drive (not a control; checked along the motion).
+    actuator_sources : tuple of str
+        Per arm joint, where its bound came from: ``"task"``, ``"urdf"`` (the
+        joint's ``<limit effort velocity>``) or ``"task (per joint)"``.
     W1, W2, R : (m, m)
     accuracy : Accuracy
     final_time : float [s]
@@ -218,6 +221,7 @@ class Task:
     document: dict = field(default_factory=dict)
     tool_points: tuple[np.ndarray, np.ndarray] | None = None
     dynamics: Callable[[Robot, BaseMotion, float], Any] | None = None
+    actuator_sources: tuple[str, ...] = ()
 
     @property
     def m(self) -> int:
@@ -247,6 +251,9 @@ class Task:
             "x0": self.x0.tolist(),
             "xf": self.xf.tolist(),
             "actuators": self.actuators.to_dict(),
+            "actuator_sources": dict(
+                zip(self.robot.arm_joints, self.actuator_sources, strict=False)
+            ),
             "base_actuators": None
             if self.base_actuators is None
             else self.base_actuators.to_dict(),
@@ -419,9 +426,23 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     xf = np.concatenate([qf, vf])
 
     # actuators
-    actuators = _actuators(top.table_of("actuators", required=True), m)
+    actuators, actuator_sources = bounds_from_table(
+        top.table_of("actuators"),
+        robot.arm_joints,
+        robot.model.effortLimit[robot.arm_v],
+        robot.model.velocityLimit[robot.arm_v],
+        MAX_CONSTANT,
+    )
     bat = top.table_of("base_actuators")
-    base_act = _actuators(bat, robot.n_base) if bat is not None else None
+    base_act = None
+    if bat is not None:
+        base_act, _ = bounds_from_table(
+            bat,
+            robot.base_joints,
+            robot.model.effortLimit[robot.base_v],
+            robot.model.velocityLimit[robot.base_v],
+            MAX_CONSTANT,
+        )
 
     # cost
     ct = top.table_of("cost", required=True)
@@ -493,6 +514,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         xf=xf,
         actuators=actuators,
         base_actuators=base_act,
+        actuator_sources=actuator_sources,
         W1=W1,
         W2=W2,
         R=R,
@@ -553,24 +575,6 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
         return DifferentialDrive(start, end, final_time, offset=offset, heading=heading)
     except InvalidValueError as exc:  # pragma: no cover - the ranges above exclude it
         raise TaskError("base_motion", str(exc), bt.source) from None
-
-
-def _actuators(at: TableReader, n: int) -> DCMotorBounds:
-    at.check_unknown({"k1", "k2", "stall_torque", "no_load_speed", "bound"})
-    big = MAX_CONSTANT
-    if at.has("k1"):
-        return DCMotorBounds(
-            at.vector("k1", n, minimum=0.0, strict=True, max_abs=big),
-            at.vector("k2", n, minimum=0.0, max_abs=big),
-        )
-    if at.has("stall_torque"):
-        return DCMotorBounds.from_stall(
-            at.vector("stall_torque", n, minimum=0.0, strict=True, max_abs=big),
-            at.vector("no_load_speed", n, minimum=0.0, strict=True, max_abs=big),
-        )
-    if at.has("bound"):
-        return DCMotorBounds.constant(at.vector("bound", n, minimum=0.0, strict=True, max_abs=big))
-    raise at.err("k1", "missing: give k1 and k2, stall_torque and no_load_speed, or bound")
 
 
 #: Slack of the joint-limit check of the boundary configurations [rad or m].

@@ -1,5 +1,8 @@
 """Actuator bounds: the speed–torque line of a permanent-magnet DC motor (Eq. 24, 51).
 
+The bounds of a task come from its ``[actuators]`` table or, joint by joint,
+from the URDF's ``<limit effort velocity>`` (:func:`bounds_from_table`).
+
 ``U⁺ = K₁ − K₂ q̇`` and ``U⁻ = −K₁ − K₂ q̇`` with ``K₁`` the stall torques and
 ``K₂ = diag(τ_s / ω_s)`` (stall torque over no-load speed).  A constant
 (speed-independent) bound is the special case ``K₂ = 0``.
@@ -12,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maxload._checks import float_vector
-from maxload.errors import InvalidValueError
+from maxload._checks import TableReader, float_vector
+from maxload.errors import InvalidValueError, TaskError
 
 
 @dataclass(frozen=True)
@@ -117,3 +120,110 @@ class DCMotorBounds:
     def to_dict(self) -> dict[str, list[float]]:
         """JSON-friendly form."""
         return {"k1": self.k1.tolist(), "k2": self.k2.tolist()}
+
+
+# ---------------------------------------------------------------- from a task
+#: Where a joint's bounds came from (reported in the task's description).
+SOURCE_TASK = "task"
+SOURCE_URDF = "urdf"
+SOURCE_OVERRIDE = "task (per joint)"
+
+_ALL_FORMS = ("k1", "k2", "stall_torque", "no_load_speed", "bound")
+
+
+def _whole_table(at: TableReader, n: int, big: float) -> DCMotorBounds | None:
+    if at.has("k1"):
+        return DCMotorBounds(
+            at.vector("k1", n, minimum=0.0, strict=True, max_abs=big),
+            at.vector("k2", n, minimum=0.0, max_abs=big),
+        )
+    if at.has("stall_torque"):
+        return DCMotorBounds.from_stall(
+            at.vector("stall_torque", n, minimum=0.0, strict=True, max_abs=big),
+            at.vector("no_load_speed", n, minimum=0.0, strict=True, max_abs=big),
+        )
+    if at.has("bound"):
+        return DCMotorBounds.constant(at.vector("bound", n, minimum=0.0, strict=True, max_abs=big))
+    return None
+
+
+def _one_joint(jt: TableReader, big: float) -> tuple[float, float]:
+    """(k1, k2) of one joint's override table."""
+    jt.check_unknown(set(_ALL_FORMS))
+    b = _whole_table(jt, 1, big)
+    if b is None:
+        raise jt.err(
+            "stall_torque", "missing: give k1 and k2, stall_torque and no_load_speed, or bound"
+        )
+    return float(b.k1[0]), float(b.k2[0])
+
+
+def bounds_from_table(
+    at: TableReader | None,
+    joints: tuple[str, ...],
+    effort: np.ndarray,
+    velocity: np.ndarray,
+    big: float,
+) -> tuple[DCMotorBounds, tuple[str, ...]]:
+    """Actuator bounds of a task's ``[actuators]`` (or ``[base_actuators]``) table.
+
+    The table gives the whole set (``k1``/``k2``, ``stall_torque``/``no_load_speed``
+    or a constant ``bound``, one entry per joint), or nothing but per-joint tables
+    (``[actuators.joint2] stall_torque = 30, no_load_speed = 3``) over the URDF's
+    defaults; a missing table means the URDF for every joint.  The URDF default of
+    a joint is the DC-motor line through its ``<limit effort velocity>``: stall
+    torque = effort [N·m or N], no-load speed = velocity [rad/s or m/s] (Eq. 24).
+
+    Parameters
+    ----------
+    at
+        The table, or None when the task has none.
+    joints
+        The joints, in order.
+    effort, velocity : (n,)
+        The URDF's effort and velocity limits of those joints (0: not given).
+    big
+        Largest admissible constant.
+
+    Returns
+    -------
+    bounds : DCMotorBounds
+    sources : tuple of str
+        Per joint, where its bound came from: ``"task"``, ``"urdf"`` or
+        ``"task (per joint)"``.
+
+    Raises
+    ------
+    TaskError
+        A malformed table, an unknown joint, or a joint with neither a task
+        value nor a URDF effort and velocity limit.
+    """
+    n = len(joints)
+    if at is not None:
+        whole = _whole_table(at, n, big)
+        if whole is not None:
+            at.check_unknown(set(_ALL_FORMS))
+            return whole, (SOURCE_TASK,) * n
+        at.check_unknown(set(joints))
+    k1 = np.zeros(n)
+    k2 = np.zeros(n)
+    sources = []
+    for i, name in enumerate(joints):
+        jt = at.table_of(name) if at is not None else None
+        if jt is not None:
+            k1[i], k2[i] = _one_joint(jt, big)
+            sources.append(SOURCE_OVERRIDE)
+            continue
+        if not (effort[i] > 0 and velocity[i] > 0):
+            where = at if at is not None else None
+            msg = (
+                f"joint {name!r} has no bound: give the table's k1/k2, stall_torque/"
+                "no_load_speed or bound, or a per-joint table; its URDF <limit> gives effort "
+                f"{effort[i]:g} and velocity {velocity[i]:g}, so no DC-motor line follows"
+            )
+            if where is None:
+                raise TaskError("actuators", msg)
+            raise where.err(name, msg)
+        k1[i], k2[i] = effort[i], effort[i] / velocity[i]
+        sources.append(SOURCE_URDF)
+    return DCMotorBounds(k1, k2), tuple(sources)
