@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("model",),
     ("base_motion",),
     ("dynamics",),
-    ("task", "tasks"),
+    ("task", "tasks", "boundary"),
     ("trajectory",),
     ("indirect",),
     ("direct",),

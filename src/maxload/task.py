@@ -57,17 +57,15 @@ from maxload._checks import (
     TableReader,
     check_search_steps,
     is_diagonal,
-    short_repr,
 )
 from maxload.base_motion import (
     BaseMotion,
     DifferentialDrive,
-    IKBranch,
     NoBaseMotion,
     QuinticTrack,
     full_configuration,
-    inverse_kinematics,
 )
+from maxload.boundary import read_boundary
 from maxload.errors import InvalidValueError, MaxloadError, TaskError, UnknownNameError
 from maxload.model.actuators import DCMotorBounds, bounds_from_table
 from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
@@ -374,56 +372,9 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     motion = _base_motion(top.table_of("base_motion"), robot, final_time)
 
     # boundary conditions
-    bt = top.table_of("boundary", required=True)
-    bt.check_unknown({"q0", "qf", "v0", "vf", "tool0", "toolf", "axes", "branch", "seed"})
-    v0 = bt.vector("v0", m, default=[0.0] * m, max_abs=MAX_COORDINATE)
-    vf = bt.vector("vf", m, default=[0.0] * m, max_abs=MAX_COORDINATE)
-    tool_points = None
-    if bt.has("q0") or bt.has("qf"):
-        if bt.has("tool0") or bt.has("toolf"):
-            raise bt.err("q0", "give joint values (q0, qf) or tool points (tool0, toolf), not both")
-        q0 = bt.vector("q0", m, max_abs=MAX_COORDINATE)
-        qf = bt.vector("qf", m, max_abs=MAX_COORDINATE)
-    else:
-        axes_names = bt.get("axes", ["x", "y", "z"][:m])
-        if not isinstance(axes_names, list) or not all(
-            isinstance(a, str) and a in _AXES for a in axes_names
-        ):
-            raise bt.err(
-                "axes", f"expected a list drawn from 'x', 'y', 'z', got {short_repr(axes_names)}"
-            )
-        if len(axes_names) != m:
-            raise bt.err("axes", f"expected {m} axes (one per arm joint), got {len(axes_names)}")
-        axes = [_AXES[a] for a in axes_names]
-        p0 = bt.vector("tool0", m, max_abs=MAX_COORDINATE)
-        pf = bt.vector("toolf", m, max_abs=MAX_COORDINATE)
-        branch_tab = bt.get("branch", {})
-        if not isinstance(branch_tab, dict) or not all(
-            k in robot.arm_joints and not isinstance(v, bool) and v in (1, -1)
-            for k, v in branch_tab.items()
-        ):
-            raise bt.err(
-                "branch",
-                f"expected a table arm-joint = 1 or -1 (joints: "
-                f"{list(robot.arm_joints)}), got {short_repr(branch_tab)}",
-            )
-        branch = IKBranch(dict(branch_tab))
-        seed = bt.vector("seed", m, default=None, max_abs=MAX_COORDINATE)
-        qr0 = motion(0.0)[0]
-        qrf = motion(motion.duration)[0]
-        try:
-            q0 = inverse_kinematics(robot, qr0, p0, axes, branch, seed)
-            qf = inverse_kinematics(robot, qrf, pf, axes, branch, q0 if seed is None else seed)
-        except MaxloadError as exc:
-            raise TaskError("boundary", str(exc), source) from None
-        tool_points = (p0, pf)
-    for key, q in (
-        ("q0" if bt.has("q0") else "tool0", q0),
-        ("qf" if bt.has("qf") else "toolf", qf),
-    ):
-        _check_joint_limits(robot, q, bt, key)
-    x0 = np.concatenate([q0, v0])
-    xf = np.concatenate([qf, vf])
+    x0, xf, tool_points = read_boundary(
+        top.table_of("boundary", required=True), robot, motion, source
+    )
 
     # actuators
     actuators, actuator_sources = bounds_from_table(
@@ -575,25 +526,6 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
         return DifferentialDrive(start, end, final_time, offset=offset, heading=heading)
     except InvalidValueError as exc:  # pragma: no cover - the ranges above exclude it
         raise TaskError("base_motion", str(exc), bt.source) from None
-
-
-#: Slack of the joint-limit check of the boundary configurations [rad or m].
-JOINT_LIMIT_SLACK = 1e-9
-
-
-def _check_joint_limits(robot: Robot, q_arm: np.ndarray, reader: TableReader, key: str) -> None:
-    """Raise a TaskError naming the joint when q_arm leaves the URDF's position limits.
-
-    Joints whose URDF gives no range (lower = upper) are not checked.
-    """
-    lower = robot.model.lowerPositionLimit[robot.arm_q]
-    upper = robot.model.upperPositionLimit[robot.arm_q]
-    for name, q, lo, up in zip(robot.arm_joints, q_arm, lower, upper, strict=True):
-        if lo < up and not (lo - JOINT_LIMIT_SLACK <= q <= up + JOINT_LIMIT_SLACK):
-            raise reader.err(
-                key,
-                f"joint {name!r} at {q:.6g} is outside its URDF limits [{lo:.6g}, {up:.6g}]",
-            )
 
 
 def configuration(task: Task, t: float, q_nr: np.ndarray) -> np.ndarray:

@@ -261,3 +261,132 @@ def inverse_kinematics(
             raise InvalidValueError("branch", branch.signs, "a branch with a solution")
     ref = seeds[0]
     return min(solutions, key=lambda s: float(np.linalg.norm(wrap_angle(s - ref))))
+
+
+# -------------------------------------------------------- full-pose targets
+#: Position and orientation tolerances of :func:`pose_inverse_kinematics` [m, rad].
+POSE_TOLERANCE = (1e-9, 1e-9)
+#: Newton iterations per start, and random restarts, of the pose IK.
+POSE_ITERATIONS = 200
+POSE_RESTARTS = 16
+#: Damping of the pose IK's least-squares steps [1].
+POSE_DAMPING = 1e-6
+#: Longest step of the pose IK [rad or m]: large Newton steps jump between branches.
+POSE_MAX_STEP = 0.5
+
+
+def rotation_from(
+    rpy: np.ndarray | None = None, quaternion: np.ndarray | None = None
+) -> np.ndarray:
+    """A rotation matrix (3, 3) from roll–pitch–yaw [rad] or a unit quaternion [x, y, z, w]."""
+    if (rpy is None) == (quaternion is None):
+        raise InvalidValueError("orientation", None, "rpy or quaternion, exactly one")
+    if rpy is not None:
+        return pin.rpy.rpyToMatrix(*finite_array("rpy", rpy, (3,), "rad"))
+    xyzw = finite_array("quaternion", quaternion, (4,), "1")
+    norm = float(np.linalg.norm(xyzw))
+    if abs(norm - 1.0) > 1e-6:
+        raise InvalidValueError("quaternion", xyzw.tolist(), "a unit quaternion [x, y, z, w]")
+    x, y, z, w = xyzw / norm
+    return pin.Quaternion(w, x, y, z).toRotationMatrix()
+
+
+def _nearest_turn(
+    robot: Robot, qa: np.ndarray, ref: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> np.ndarray:
+    """Revolute joints shifted by whole turns towards ``ref``, within their limits."""
+    out = qa.copy()
+    model = robot.model
+    for i, name in enumerate(robot.arm_joints):
+        if "Revolute" not in model.joints[model.getJointId(name)].shortname():
+            continue
+        k = np.round((ref[i] - qa[i]) / (2 * np.pi))
+        cand = qa[i] + 2 * np.pi * k
+        if lower[i] >= upper[i] or lower[i] <= cand <= upper[i]:
+            out[i] = cand
+    return out
+
+
+def pose_inverse_kinematics(
+    robot: Robot,
+    q_base: np.ndarray,
+    position: np.ndarray,
+    rotation: np.ndarray,
+    seed: np.ndarray | None = None,
+    frame: str | None = None,
+    rng_seed: int = 0,
+) -> np.ndarray:
+    """Arm joint values that put a frame at a full pose (position and orientation).
+
+    Closed-loop inverse kinematics on Pinocchio: damped least-squares steps on
+    the 6-D error log₆(oMf⁻¹ oM_target) in the frame's local axes, with the
+    arm Jacobian, from ``seed`` (or zeros) and then from random starts within
+    the joint limits; each iterate is clipped to the URDF position limits.
+    The first start that reaches :data:`POSE_TOLERANCE` wins (so a redundant
+    arm ends near its seed).
+
+    Parameters
+    ----------
+    robot
+        The robot; the base joints are held at ``q_base``.
+    q_base : (n_base,) [m, rad]
+    position : (3,) [m]
+        Target position of the frame in the world.
+    rotation : (3, 3)
+        Target orientation (see :func:`rotation_from`).
+    seed : (n_arm,) [rad or m], optional
+    frame
+        The frame to place (default: the payload frame).
+
+    Returns
+    -------
+    (n_arm,) array [rad or m]
+
+    Raises
+    ------
+    InvalidValueError
+        No start reaches the pose; the message gives the smallest residual
+        found (position [m], orientation [rad]).
+    """
+    position = finite_array("position", position, (3,), "m")
+    rotation = finite_array("rotation", rotation, (3, 3), "1")
+    target = pin.SE3(rotation, position)
+    fid = robot._frame_id(frame)
+    model, data = robot.model, robot.data
+    lower = model.lowerPositionLimit[robot.arm_q]
+    upper = model.upperPositionLimit[robot.arm_q]
+    limited = lower < upper
+    lo = np.where(limited, lower, -np.pi)
+    up = np.where(limited, upper, np.pi)
+    rng = np.random.default_rng(rng_seed)
+    n = robot.n_arm
+    starts = [np.zeros(n) if seed is None else finite_array("q_seed", seed, (n,), "rad or m")]
+    starts += [rng.uniform(lo, up) for _ in range(POSE_RESTARTS)]
+    best = (np.inf, np.inf)
+    for start in starts:
+        qa = np.clip(start, np.where(limited, lower, -np.inf), np.where(limited, upper, np.inf))
+        for _ in range(POSE_ITERATIONS):
+            q = full_configuration(robot, q_base, qa)
+            pin.framesForwardKinematics(model, data, q)
+            err = pin.log6(data.oMf[fid].actInv(target)).vector
+            ep, eo = float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
+            if ep < POSE_TOLERANCE[0] and eo < POSE_TOLERANCE[1]:
+                return _nearest_turn(robot, qa, starts[0], lower, upper)
+            if (ep, eo) < best:
+                best = (ep, eo)
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
+            J = np.reshape(J, (6, robot.nv))[:, robot.arm_v]
+            Jlog = pin.Jlog6(data.oMf[fid].actInv(target))
+            Je = -Jlog @ J
+            step = -Je.T @ np.linalg.solve(Je @ Je.T + POSE_DAMPING * np.eye(6), err)
+            size = float(np.linalg.norm(step))
+            if size > POSE_MAX_STEP:
+                step *= POSE_MAX_STEP / size
+            qa = qa + step
+            qa = np.where(limited, np.clip(qa, lower, upper), qa)
+    raise InvalidValueError(
+        "tool pose",
+        {"position": position.tolist(), "rotation": rotation.round(6).tolist()},
+        f"a pose the arm reaches with the base at {np.asarray(q_base).tolist()} (closest: "
+        f"{best[0]:.3g} m, {best[1]:.3g} rad off)",
+    )
