@@ -708,3 +708,41 @@ def test_property_documents_load_or_raise_maxload_error(doc: dict, as_toml: bool
 def test_property_random_text_is_a_task_error(text: str) -> None:
     with pytest.raises(TaskError):
         task_from_toml(text)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("name", "evil\x1b[31merror: forged"),
+        ("name", "two\nlines"),
+        ("name", "   "),
+        ("name", "n" * 101),
+        ("description", "a\nmaxload: error: forged line"),
+        ("description", "bell\x07"),
+    ],
+)
+def test_names_and_descriptions_are_printable_one_liners(field, value) -> None:
+    doc = tomllib.loads(CASE1_TEXT)
+    doc[field] = value
+    err = expect_task_error(field, doc=doc)
+    assert len(str(err).splitlines()) == 1
+    assert "\x1b" not in str(err) and "\x07" not in str(err)
+
+
+@pytest.mark.parametrize(
+    ("name", "path_name"),
+    [
+        ("wheeled-2link", "wheeled-2link"),
+        ("../x", "x"),
+        ("/etc/passwd", "etc-passwd"),
+        ("..", "task"),
+        ("my task: v2", "my-task-v2"),
+    ],
+)
+def test_task_names_used_as_paths_stay_inside(name, path_name) -> None:
+    doc = tomllib.loads(CASE1_TEXT)
+    doc["name"] = name
+    task = task_from_dict(doc)
+    assert task.name == name
+    assert task.path_name == path_name
+    assert "/" not in task.path_name and task.path_name not in (".", "..")

@@ -41,6 +41,7 @@ Example (the bundled ``wheeled-2link`` task)::
 from __future__ import annotations
 
 import copy
+import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -77,6 +78,9 @@ FINAL_TIME_RANGE = (1e-3, 1e4)
 MAX_COORDINATE = 1e4
 #: Admissible offsets L₀ of a differential drive [m].
 OFFSET_RANGE = (1e-3, 1e4)
+#: Longest task name and description [characters].
+MAX_NAME_LENGTH = 100
+MAX_DESCRIPTION_LENGTH = 2000
 #: Largest actuator constant or weight [N·m, N·m·s/rad, rad/s, 1].
 MAX_CONSTANT = 1e12
 _TOP_KEYS = {
@@ -222,6 +226,11 @@ class Task:
     actuator_sources: tuple[str, ...] = ()
 
     @property
+    def path_name(self) -> str:
+        """The name as a safe directory name (:func:`safe_path_name`)."""
+        return safe_path_name(self.name)
+
+    @property
     def m(self) -> int:
         """Number of arm joints (controls)."""
         return self.robot.n_arm
@@ -324,8 +333,8 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
     """Validate a task given as a (TOML-like) dictionary; see :func:`load_task`."""
     top = TableReader(doc, "", source)
     top.check_unknown(_TOP_KEYS)
-    name = top.string("name", "task")
-    description = top.string("description", "")
+    name = _printable(top, "name", "task", MAX_NAME_LENGTH)
+    description = _printable(top, "description", "", MAX_DESCRIPTION_LENGTH)
     final_time = top.number("final_time", minimum=FINAL_TIME_RANGE[0], maximum=FINAL_TIME_RANGE[1])
 
     # robot
@@ -526,6 +535,31 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
         return DifferentialDrive(start, end, final_time, offset=offset, heading=heading)
     except InvalidValueError as exc:  # pragma: no cover - the ranges above exclude it
         raise TaskError("base_motion", str(exc), bt.source) from None
+
+
+def _printable(reader: TableReader, key: str, default: str, limit: int) -> str:
+    """A one-line string without control characters (no terminal escapes, no newlines)."""
+    text = reader.string(key, default)
+    if key == "name" and not text.strip():
+        raise reader.err(key, "expected a non-empty name")
+    if len(text) > limit:
+        raise reader.err(key, f"expected at most {limit} characters, got {len(text)}")
+    if not text.isprintable():
+        bad = next(c for c in text if not c.isprintable())
+        raise reader.err(
+            key, f"expected printable text on one line, got the control character {bad!r}"
+        )
+    return text
+
+
+def safe_path_name(name: str) -> str:
+    """``name`` as one safe path component: letters, digits, ``.``, ``_``, ``-`` only.
+
+    Anything else (separators, ``..``, spaces) becomes ``-``; the result is never
+    empty, ``.`` or ``..``, so ``out / safe_path_name(task.name)`` stays inside ``out``.
+    """
+    slug = re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip(".-")
+    return slug[:MAX_NAME_LENGTH] or "task"
 
 
 def configuration(task: Task, t: float, q_nr: np.ndarray) -> np.ndarray:
