@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/bench_direct.py [--repeats 7] [--nodes 100] [--inner 5]
 
-The old implementation of :class:`~maxload.direct.nlp.DirectTranscription`'s
+The old implementation of :class:`~maxload.direct.transcription.DirectTranscription`'s
 ``inverse_dynamics``, ``constraints``, ``jacobian`` and ``hessian`` (a Python
 loop over the collocation points, fancy-indexing each Pinocchio output, and
 for the Hessian a nested ``grad`` helper called 2 + 2m times per point) and
@@ -41,8 +41,9 @@ import numpy as np
 import pinocchio as pin
 
 import maxload
-import maxload.direct.nlp as direct
-from maxload.direct.nlp import FD_STEP, DirectResult, DirectTranscription, max_payload_direct
+import maxload.direct.solve as direct
+from maxload.direct.solve import DirectResult, max_payload_direct
+from maxload.direct.transcription import FD_STEP, DirectTranscription
 
 #: Tasks timed (Case 1 and Case 2 of the paper).
 TASKS = ("wheeled-2link", "puma-track")
@@ -56,7 +57,7 @@ MIN_REPEATS = 7
 
 # --------------------------------------------------------------- the baseline
 class OldDirectTranscription(DirectTranscription):
-    """:class:`~maxload.direct.nlp.DirectTranscription` with its evaluation as it was."""
+    """:class:`~maxload.direct.transcription.DirectTranscription` with its evaluation as it was."""
 
     def __init__(self, task: maxload.Task, nodes: int = 100, method: str = "trapezoidal") -> None:
         super().__init__(task, nodes, method)
@@ -186,7 +187,7 @@ class OldDirectTranscription(DirectTranscription):
 
 
 def old_casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
-    """``maxload.direct.nlp._casadi_functions`` as it was (a DM built from every output)."""
+    """``maxload.direct.solve._casadi_functions`` as it was (a DM built from every output)."""
     import casadi as ca
 
     def ccs(rows: np.ndarray, cols: np.ndarray, nrow: int, ncol: int) -> tuple[Any, np.ndarray]:

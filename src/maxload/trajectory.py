@@ -1,7 +1,7 @@
 """One trajectory type: what every solution of the package offers.
 
 A TPBVP solution (:class:`~maxload.indirect.bvp.TPBVPResult`), a direct
-solution (:class:`~maxload.direct.nlp.DirectResult`) and a solution read back
+solution (:class:`~maxload.direct.solve.DirectResult`) and a solution read back
 from a result directory are all :class:`Trajectory` objects, so plots,
 playback, verification and result files ask for the same fields whatever
 produced them, instead of guessing the kind of solution from attribute names.
@@ -13,6 +13,7 @@ state x = [q, v] at any time in [0, ``traj.duration``].
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from enum import Enum
 from typing import ClassVar
 
 import numpy as np
@@ -89,4 +90,25 @@ def same_time(a: float, b: float) -> bool:
     return abs(float(a) - float(b)) <= TIME_MATCH
 
 
-__all__ = ["TIME_MATCH", "Trajectory", "same_time"]
+def short_repr(traj: Trajectory, fields: tuple[str, ...]) -> str:
+    """``Name(field=value, ..., t=(N,), q=(m, N), v=..., u=...)``: a result's headline.
+
+    Floats to 6 significant digits, enums by name and value, and the trajectory's
+    arrays by their shapes only (a solution's full repr runs to tens of thousands
+    of characters).
+    """
+    parts = []
+    for name in fields:
+        value = getattr(traj, name)
+        if isinstance(value, Enum):
+            text = f"{value.name}({value.value})"
+        elif isinstance(value, float):
+            text = f"{value:.6g}"
+        else:
+            text = repr(value)
+        parts.append(f"{name}={text}")
+    parts.extend(f"{name}={np.shape(getattr(traj, name))}" for name in ("t", "q", "v", "u"))
+    return f"{type(traj).__name__}({', '.join(parts)})"
+
+
+__all__ = ["TIME_MATCH", "Trajectory", "same_time", "short_repr"]

@@ -1,7 +1,12 @@
-"""Open-loop verification of a TPBVP solution (issue: every reported payload passes it).
+"""Open-loop verification of a solution: every reported payload passes it.
 
-The solution's control ``u(t)`` (Eq. 32 evaluated on solve_bvp's continuous
-state–costate interpolant) is applied open loop: the reduced dynamics are
+One replay core (:func:`_replay`, :func:`_measure`) serves both methods: the
+solution's torque drives the reduced dynamics forward from x₀, and the final
+state and the torque bounds on a fine grid are checked.  The two differ only in
+how the torque at t is produced and in the tolerances.
+
+TPBVP solutions (:func:`verify`): the solution's control ``u(t)`` (Eq. 32
+evaluated on solve_bvp's continuous state–costate interpolant) is applied open loop: the reduced dynamics are
 integrated forward from the initial state with ``solve_ivp`` (DOP853,
 rtol = 1e-8, atol = 1e-10: far below the 1e-3 acceptance), and we report the
 final-state error against the target and the worst violation of the
@@ -11,6 +16,9 @@ solution's own velocities and with the simulated ones.
 The right-hand side (:func:`open_loop_rhs`) is the cost of a verification: ~1400 calls
 for Case 1.  It evaluates the base motion once per call for control and dynamics and
 uses scalar fast paths that give the same numbers as the plain version bit for bit.
+
+Direct solutions (:func:`verify_direct`): the torque the scheme assumes between the
+collocation points, integrated interval by interval.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.pmp import PMPProblem, build_problem
 
 if TYPE_CHECKING:
-    from maxload.direct.nlp import DirectResult
+    from maxload.direct.solve import DirectResult
     from maxload.task import Task
 
 #: A reported payload's open-loop final-state error must not exceed this [rad, rad/s, m, m/s].
@@ -48,6 +56,7 @@ VERIFY_ATOL = 1e-10
 #: Integration tolerances of :func:`verify_direct`.
 DIRECT_REPLAY_RTOL = 1e-10
 DIRECT_REPLAY_ATOL = 1e-12
+
 
 @dataclass
 class Verification:
@@ -128,23 +137,21 @@ def interpolant_at(sol: Callable[[float], np.ndarray]) -> Callable[[float], np.n
     return at
 
 
-def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
-    """ẋ(t, x) of the open-loop simulation: Eq. 32 on the solution's interpolant, then f.
+def open_loop_control(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
+    """The solution's torque u(t, base) of Eq. 32, fast, for one time t.
 
-    The torque at t is ``u = clip(−R⁻¹ M_nr,nr⁻¹(q_r(t), q(t)) p₂(t), U⁻(v(t)), U⁺(v(t)))``
-    with q, v, p₂ from ``result.raw.sol(t)`` (a function of time only), applied to the
-    reduced dynamics at the simulated state x.  The base motion is evaluated once per call
-    and shared by the two; buffers, slices, scalar fast paths of the interpolant and the
-    base motion and a direct LAPACK solve make one call ~4× cheaper than the textbook
-    version (~18 µs against ~75 µs for Case 1, ``benchmarks/bench_verify.py``) while doing
-    the same floating-point operations: the simulation turns rhs differences of 1e-16
-    into final-state differences of ~1e-6 through the step-size control at the torque
-    switches, so anything else would change the verification's numbers.
+    ``u = clip(−R⁻¹ M_nr,nr⁻¹(q_r(t), q(t)) p₂(t), U⁻(v(t)), U⁺(v(t)))`` with q, v, p₂
+    from ``result.raw.sol(t)`` (a function of time only) and q_r(t) from ``base``, the
+    base motion at t (computed once per right-hand-side call and shared with the
+    dynamics).  The same numbers as :meth:`PMPProblem.control` (the one control law)
+    to rounding, clipped torques included (``tests/test_verification.py`` holds them
+    to 1e-14): the diagonal −R⁻¹ is a product with its diagonal, M⁻¹ p₂ a direct
+    LAPACK solve instead of an inverse.
 
     Parameters
     ----------
     task
-        The task (its robot carries ``result.payload``; its arm actuator bounds clip u).
+        The task (its arm actuator bounds clip u).
     problem
         ``build_problem(task, result.payload, final_time=result.final_time)``.
     result
@@ -153,16 +160,13 @@ def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
     Returns
     -------
     Callable
-        ``rhs(t [s], x (2m,)) → (2m,)``.
+        ``control(t [s], base) → u (m,) [N·m or N]``, ``base = motion(t)``.
     """
-    dyn = problem.dynamics
     m = problem.m
     robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     crba = pin.crba
     y_at = interpolant_at(result.raw.sol)
-    base_motion = dyn.base_motion
-    f = dyn.f
     base_q, arm_q, arm = (_index_slice(i) for i in (robot.base_q, robot.arm_q, robot.arm_v))
     block = (arm, arm) if isinstance(arm, slice) else np.ix_(robot.arm_v, robot.arm_v)
     q = np.zeros(robot.nq)
@@ -176,18 +180,133 @@ def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
     neg_k1 = -k1
     v_part, p2_part = slice(m, 2 * m), slice(3 * m, 4 * m)
 
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+    def control(t: float, base: tuple) -> np.ndarray:
         y = y_at(t)
-        base = base_motion(t)
         q[base_q] = base[0]
         q[arm_q] = y[:m]
         z = _solve(crba(model, data, q)[block], y[p2_part])  # M_nr,nr⁻¹ p₂ (pin.crba: M whole)
         u = gain * z if diagonal else neg_rinv @ z
         k2v = k2 * y[v_part]
-        u = np.minimum(np.maximum(u, neg_k1 - k2v), k1 - k2v)  # clip to [U⁻(v), U⁺(v)]
-        return f(t, x, u, base)
+        return np.minimum(np.maximum(u, neg_k1 - k2v), k1 - k2v)  # clip to [U⁻(v), U⁺(v)]
+
+    return control
+
+
+def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
+    """ẋ(t, x) of the open-loop simulation: Eq. 32 on the solution's interpolant, then f.
+
+    The torque of :func:`open_loop_control` at t is applied to the reduced dynamics at the
+    simulated state x; the base motion is evaluated once per call and shared by the two.
+    Buffers, slices, scalar fast paths of the interpolant and the base motion and a direct
+    LAPACK solve make one call ~4× cheaper than the textbook version (~18 µs against
+    ~75 µs for Case 1, ``benchmarks/bench_verify.py``) while doing the same floating-point
+    operations: the simulation turns rhs differences of 1e-16 into final-state differences
+    of ~1e-6 through the step-size control at the torque switches, so anything else would
+    change the verification's numbers.
+
+    Parameters
+    ----------
+    task
+        The task (its arm actuator bounds clip u).
+    problem
+        ``build_problem(task, result.payload, final_time=result.final_time)``.
+    result
+        The TPBVP solution.
+
+    Returns
+    -------
+    Callable
+        ``rhs(t [s], x (2m,)) → (2m,)``.
+    """
+    dyn = problem.dynamics
+    base_motion = dyn.base_motion
+    f = dyn.f
+    control = open_loop_control(task, problem, result)
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        base = base_motion(t)
+        return f(t, x, control(t, base), base)
 
     return rhs
+
+
+# ------------------------------------------------------------ the replay core
+@dataclass
+class _Replay:
+    """A forward simulation: x(t_f) and the simulated states on the check grid."""
+
+    final_state: np.ndarray  # (2m,)
+    states: np.ndarray  # (2m, G) on the grid
+
+
+def _replay(
+    rhs: Callable, breaks: np.ndarray, x0: np.ndarray, rtol: float, atol: float, grid: np.ndarray
+) -> _Replay | tuple[float, str]:
+    """Integrate ``rhs`` from x₀ interval by interval over ``breaks`` (DOP853, dense output).
+
+    Returns the replay, or ``(t_k [s], solve_ivp's message)`` for the interval that failed.
+    The states on ``grid`` come from the dense output of the interval holding each point.
+    """
+    x = x0
+    pieces = []
+    for k in range(breaks.size - 1):
+        sol = solve_ivp(
+            rhs,
+            (breaks[k], breaks[k + 1]),
+            x,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+        )
+        if not sol.success:
+            return float(breaks[k]), sol.message
+        pieces.append(sol.sol)
+        x = sol.y[:, -1]
+    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
+    xs = np.empty((x.size, grid.size))
+    for i in np.unique(k):
+        sel = k == i
+        xs[:, sel] = pieces[i](grid[sel])
+    return _Replay(x, xs)
+
+
+@dataclass
+class _Measured:
+    """What the replay core measures: final error and the bound violations on the grid."""
+
+    final_error: float
+    bound_violation: float
+    simulated_bound_violation: float
+    base_bound_violation: float
+
+
+def _measure(
+    task: Task,
+    problem: PMPProblem,
+    replay: _Replay,
+    grid: np.ndarray,
+    u: np.ndarray,
+    own_v: np.ndarray,
+) -> _Measured:
+    """Final-state error and relative bound violations of the torques ``u`` on ``grid``,
+    with the solution's own velocities ``own_v`` and with the simulated ones."""
+    m = problem.m
+    xs = replay.states
+    final_error = float(np.max(np.abs(replay.final_state - problem.xf)))
+    viol = float(np.max(task.actuators.violation(u, own_v)))
+    sim_viol = float(np.max(task.actuators.violation(u, xs[m:])))
+    base_viol = 0.0
+    if task.base_actuators is not None and task.robot.n_base:
+        dyn = problem.dynamics
+        bf = dyn.base_force(grid, xs[:m], xs[m:], u)
+        base_viol = float(np.max(task.base_actuators.violation(bf, dyn.base_states(grid)[1])))
+    return _Measured(final_error, viol, sim_viol, base_viol)
+
+
+def _failed(m: int, grid_points: int, message: str) -> tuple:
+    """The fields of a :class:`Verification` whose forward integration failed."""
+    return (False, np.inf, np.full(2 * m, np.nan), np.inf, np.inf, np.inf, grid_points, message)
 
 
 def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verification:
@@ -205,7 +324,6 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
     """
     tf = result.final_time
     problem = build_problem(task, result.payload, final_time=tf)
-    dyn = problem.dynamics
     m = problem.m
     grid = np.linspace(0.0, tf, grid_points)
     nodes = np.union1d(grid, result.t)
@@ -213,37 +331,17 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
     # open-loop control: Eq. 32 on the solution's state–costate interpolant at time t — a
     # function of time only, smooth between switches (a piecewise-linear interpolation of
     # u on a grid would put a kink at every grid point and cost the integrator ~5× the steps)
-    sol = solve_ivp(
-        open_loop_rhs(task, problem, result),
-        (0.0, tf),
-        problem.x0,
-        method="DOP853",
-        rtol=VERIFY_RTOL,
-        atol=VERIFY_ATOL,
-        dense_output=True,
-    )
-    if not sol.success:
-        return Verification(
-            False,
-            np.inf,
-            np.full(2 * m, np.nan),
-            np.inf,
-            np.inf,
-            np.inf,
-            grid_points,
-            f"forward integration failed: {sol.message}",
-        )
-    xs = sol.sol(nodes)
-    xT = sol.y[:, -1]
-    final_error = float(np.max(np.abs(xT - problem.xf)))
+    rhs = open_loop_rhs(task, problem, result)
+    replay = _replay(rhs, np.array([0.0, tf]), problem.x0, VERIFY_RTOL, VERIFY_ATOL, nodes)
+    if not isinstance(replay, _Replay):
+        return Verification(*_failed(m, grid_points, f"forward integration failed: {replay[1]}"))
     own_v = result.raw.sol(nodes)[m : 2 * m]
-    viol = float(np.max(task.actuators.violation(u_nodes, own_v)))
-    sim_viol = float(np.max(task.actuators.violation(u_nodes, xs[m:])))
-    base_viol = 0.0
-    if task.base_actuators is not None and task.robot.n_base:
-        bf = dyn.base_force(nodes, xs[:m], xs[m:], u_nodes)
-        vr = dyn.base_states(nodes)[1]
-        base_viol = float(np.max(task.base_actuators.violation(bf, vr)))
+    got = _measure(task, problem, replay, nodes, u_nodes, own_v)
+    final_error, viol, sim_viol = (
+        got.final_error,
+        got.bound_violation,
+        got.simulated_bound_violation,
+    )
     passed = (
         final_error <= FINAL_ERROR_TOLERANCE
         and viol <= BOUND_TOLERANCE
@@ -254,7 +352,16 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         f"bound violation {viol:.2e} (≤ {BOUND_TOLERANCE:g}) on the solution, "
         f"{sim_viol:.2e} (≤ {SIMULATED_BOUND_TOLERANCE:g}) on the simulated motion"
     )
-    return Verification(passed, final_error, xT, viol, sim_viol, base_viol, nodes.size, msg)
+    return Verification(
+        passed,
+        final_error,
+        replay.final_state,
+        viol,
+        sim_viol,
+        got.base_bound_violation,
+        nodes.size,
+        msg,
+    )
 
 
 @dataclass
@@ -332,49 +439,24 @@ def verify_direct(
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         return dyn.f(t, x, result.torque(t))
 
-    x = problem.x0.copy()
-    pieces = []
-    for k in range(breaks.size - 1):
-        sol = solve_ivp(
-            rhs,
-            (breaks[k], breaks[k + 1]),
-            x,
-            method="DOP853",
-            rtol=DIRECT_REPLAY_RTOL,
-            atol=DIRECT_REPLAY_ATOL,
-            dense_output=True,
-        )
-        if not sol.success:
-            return DirectVerification(
-                False,
-                np.inf,
-                np.full(2 * m, np.nan),
-                np.inf,
-                np.inf,
-                np.inf,
-                grid_points,
-                f"forward integration failed at t = {breaks[k]:.4g} s: {sol.message}",
-                np.inf,
-                np.inf,
-            )
-        pieces.append(sol.sol)
-        x = sol.y[:, -1]
     grid = np.union1d(np.linspace(0.0, result.final_time, grid_points), result.t)
-    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
-    xs = np.empty((2 * m, grid.size))
-    for i in np.unique(k):
-        sel = k == i
-        xs[:, sel] = pieces[i](grid[sel])
+    replay = _replay(rhs, breaks, problem.x0.copy(), DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL, grid)
+    if not isinstance(replay, _Replay):
+        t_k, why = replay
+        message = f"forward integration failed at t = {t_k:.4g} s: {why}"
+        return DirectVerification(*_failed(m, grid_points, message), np.inf, np.inf)
     u = result.torque(grid)
     own_v = result.state(grid)[m:]
-    final_error = float(np.max(np.abs(x - problem.xf)))
-    viol = float(np.max(task.actuators.violation(u, own_v)))
-    sim_viol = float(np.max(task.actuators.violation(u, xs[m:])))
+    got = _measure(task, problem, replay, grid, u, own_v)
+    final_error, viol, sim_viol = (
+        got.final_error,
+        got.bound_violation,
+        got.simulated_bound_violation,
+    )
+    base_viol = got.base_bound_violation
     point_viol = float(np.max(task.actuators.violation(result.u, result.v)))
-    base_viol = point_base = 0.0
+    point_base = 0.0
     if task.base_actuators is not None and task.robot.n_base:
-        bf = dyn.base_force(grid, xs[:m], xs[m:], u)
-        base_viol = float(np.max(task.base_actuators.violation(bf, dyn.base_states(grid)[1])))
         vr = dyn.base_states(result.t)[1]
         point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
     passed = (
@@ -389,5 +471,14 @@ def verify_direct(
         f"on the simulated motion, {base_viol:.2e} for the base drive"
     )
     return DirectVerification(
-        passed, final_error, x, viol, sim_viol, base_viol, grid.size, msg, point_viol, point_base
+        passed,
+        final_error,
+        replay.final_state,
+        viol,
+        sim_viol,
+        base_viol,
+        grid.size,
+        msg,
+        point_viol,
+        point_base,
     )

@@ -1,19 +1,15 @@
 """The direct method: the maximum-payload problem as one nonlinear program (IPOPT).
 
-:mod:`~maxload.direct.nlp` transcribes the task by trapezoidal or
-Hermite–Simpson collocation and solves it through CasADi;
+:mod:`~maxload.direct.transcription` transcribes the task by trapezoidal or
+Hermite–Simpson collocation (variables, constraints, derivatives);
+:mod:`~maxload.direct.solve` solves it with IPOPT through CasADi
+(:func:`~maxload.direct.solve.max_payload_direct`, :class:`~maxload.direct.solve.DirectResult`);
+:mod:`~maxload.direct.nlp` re-exports both under the former module name;
 :mod:`~maxload.direct.warm_start` turns a direct solution into a TPBVP guess.
 """
 
-from maxload.direct.nlp import (
-    DEFAULT_NODES,
-    DIRECT_TOLERANCE,
-    HESSIANS,
-    METHODS,
-    DirectResult,
-    DirectTranscription,
-    max_payload_direct,
-)
+from maxload.direct.solve import DIRECT_TOLERANCE, HESSIANS, DirectResult, max_payload_direct
+from maxload.direct.transcription import DEFAULT_NODES, METHODS, DirectTranscription
 from maxload.direct.warm_start import guess_from_direct
 
 __all__ = [

@@ -1,7 +1,7 @@
 """Warm starts between the two methods: a TPBVP guess from a direct solution.
 
 The indirect method (:mod:`maxload.indirect`) knows nothing of the direct one;
-a :class:`~maxload.direct.nlp.DirectResult` offers itself as a guess through its
+a :class:`~maxload.direct.solve.DirectResult` offers itself as a guess through its
 ``tpbvp_guess(problem)`` method, which calls :func:`guess_from_direct` here.
 """
 
@@ -19,10 +19,10 @@ DIRECT_GUESS_NODES = 41
 def guess_from_direct(
     problem: PMPProblem, direct: Trajectory, nodes: int = DIRECT_GUESS_NODES
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A TPBVP guess ``(t, y)`` (solver scaling) from a direct solution (issue 7).
+    """A TPBVP guess ``(t, y)`` (solver scaling) from a direct solution.
 
     States: the direct solution's cubic Hermite interpolant
-    (:meth:`maxload.direct.nlp.DirectResult.state`).  Costates, from the control
+    (:meth:`maxload.direct.solve.DirectResult.state`).  Costates, from the control
     law and the costate equation along that motion:
 
     * ψ₂ so that Eq. 31's unconstrained torque equals the direct torque,
@@ -42,7 +42,7 @@ def guess_from_direct(
     ----------
     problem
         The PMP problem at the payload to solve (its weights and scaling).
-    direct : maxload.direct.nlp.DirectResult
+    direct : maxload.direct.solve.DirectResult
         A direct solution (at that payload or near it).
     nodes
         Uniform mesh nodes of the guess [1].  Coarse is better: ψ̇₂ by finite

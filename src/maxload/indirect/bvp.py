@@ -26,19 +26,35 @@ from __future__ import annotations
 
 import logging
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_bvp
 
 from maxload.base_motion import quintic
 from maxload.dynamics import _index_slice
 from maxload.errors import InvalidValueError
+from maxload.indirect.mesh import (  # noqa: F401  (re-exported from their old home)
+    BC_TOLERANCE,
+    DIVERGENCE_GROWTH,
+    DIVERGENCE_RESIDUAL,
+    FINE_MESH_NODES,
+    FINE_MESH_SPLIT,
+    MIN_INTERVAL,
+    SOLVE_TIME_LIMIT,
+    TAIL_INTERVALS,
+    TAIL_SPLIT,
+    _run,
+    coarsen_guess,
+    diverging,
+    refine_guess,
+    rescale_guess,
+)
 from maxload.indirect.pmp import PMPProblem, build_problem
+from maxload.indirect.status import TPBVPStatus
+from maxload.trajectory import Trajectory, same_time, short_repr
 
 if TYPE_CHECKING:
     from maxload.task import Task
@@ -47,8 +63,6 @@ log = logging.getLogger(__name__)
 
 #: Relative collocation residual tolerance of solve_bvp [1].
 BVP_TOLERANCE = 1e-3
-#: Tolerance on the boundary-condition residuals [rad, rad/s].
-BC_TOLERANCE = 1e-9
 #: Largest mesh solve_bvp may build [nodes].
 MAX_NODES = 1_000
 #: Nodes of the default initial mesh (cold starts).  solve_bvp only ever adds nodes, so a
@@ -57,48 +71,33 @@ MAX_NODES = 1_000
 INITIAL_NODES = 21
 #: Factors by which R is raised at the start of a continuation.
 R_CONTINUATION = (1e4, 1e3, 1e2, 1e1, 1.0)
-#: Ways to solve one TPBVP (see :func:`solve_problem`); the robust search (issue 7) retries
-#: a failed warm start with the others, in this order.
+#: Ways to solve one TPBVP (see :func:`solve_problem`); the robust search retries a failed
+#: warm start with the others, in this order.
 STRATEGIES = ("warm start", "smoothed saturation", "fine mesh", "R continuation", "direct guess")
 #: Smoothed-saturation continuation: sharpness × mean stall torque at each stage [1].
 SHARPNESS_STEPS = (10.0, 100.0, 1e3, 1e4)
-#: Fine-mesh strategy: sub-intervals per interval of the guess [1] ...
-FINE_MESH_SPLIT = 2
-#: ... merged with a uniform mesh of this many nodes [1] ...
-FINE_MESH_NODES = 201
-#: ... and this factor on the largest mesh solve_bvp may build [1].
+#: Fine-mesh strategy: this factor on the largest mesh solve_bvp may build [1].
 FINE_MAX_NODES_FACTOR = 3
-#: Shortest mesh interval of a refined guess, relative to the time span [1].
-MIN_INTERVAL = 1e-9
-#: Wall-time limit of one solve_bvp call [s]: past it the call stops with status 5.
-SOLVE_TIME_LIMIT = 60.0
-#: A run is diverging (status 6) when its largest relative residual is above this [1] ...
-#: (10⁶ times solve_bvp's tolerance: a run on wheeled-3link-strong went 38 → 599, by ×16, and
-#: then converged; the diverging Case 1 probes pass 10³ by ×10–10³ on their way to max_nodes)
-DIVERGENCE_RESIDUAL = 1000.0
-#: ... and has grown by this factor over one mesh refinement [1] (:func:`diverging`).
-DIVERGENCE_GROWTH = 10.0
-#: End-game refinement: when no interval is worse than 100 tol and at most
-#: :data:`TAIL_INTERVALS` are above tol, each of those is split in this many parts [1]
-#: instead of solve_bvp's 2 (module doc) ...
-TAIL_SPLIT = 4
-#: ... [intervals].
-TAIL_INTERVALS = 16
 
 
-@dataclass
-class TPBVPResult:
+@dataclass(repr=False)
+class TPBVPResult(Trajectory):
     """Solution of the TPBVP at one payload (scipy ``OptimizeResult`` habits).
+
+    A :class:`~maxload.trajectory.Trajectory` (``kind = "indirect"``): ``result(t)``
+    and :meth:`state` give the arm state [q, v] at any t, :meth:`torque` the
+    torque of Eq. 32 there, and :meth:`state_costate` the whole y = [q, v, ψ₁, ψ₂].
 
     Attributes
     ----------
     success : bool
         solve_bvp converged and the Eq. 33 error is ≤ ε.
-    status : int
-        solve_bvp's status (0 converged, 1 too many nodes, 2 singular
-        Jacobian, 3 tolerance not met), 4 when it converged but Eq. 33 fails,
-        or 5 when the call was stopped by :data:`SOLVE_TIME_LIMIT`, or 6 when it
-        was stopped as diverging (:func:`diverging`).
+    status : TPBVPStatus
+        An ``IntEnum``: solve_bvp's status (0 converged, 1 too many nodes,
+        2 singular Jacobian, 3 tolerance not met), 4 when it converged but
+        Eq. 33 fails, 5 when the call was stopped by :data:`SOLVE_TIME_LIMIT`,
+        or 6 when it was stopped as diverging (:func:`diverging`); the messages
+        are in :data:`maxload.indirect.status.MESSAGES`.
     message : str
     payload : float [kg]
     final_time : float [s]
@@ -132,10 +131,14 @@ class TPBVPResult:
         Each solve_bvp call: strategy, stage, R factor, sharpness, status,
         success, nodes, iterations, time [s].
     raw : scipy result of the last call
+    problem : PMPProblem or None
+        The problem solved (its payload and final time), for :meth:`torque`.
     """
 
+    kind: ClassVar[str] = "indirect"
+
     success: bool
-    status: int
+    status: TPBVPStatus
     message: str
     payload: float
     final_time: float
@@ -161,14 +164,38 @@ class TPBVPResult:
     raw: object | None = None
     task_name: str = ""
     scale: float = 1.0
+    problem: PMPProblem | None = field(default=None, compare=False)
 
-    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+    def __post_init__(self) -> None:
+        self.status = TPBVPStatus(self.status)
+
+    def state_costate(self, t: float | np.ndarray) -> np.ndarray:
         """State–costate y(t) = [q, v, ψ₁, ψ₂] from solve_bvp's interpolant, (4m,) or (4m, N)."""
         y = self.raw.sol(t)
         m = self.q.shape[0]
         y = np.array(y, dtype=float)
         y[2 * m :] *= self.scale
         return y
+
+    def state(self, t: float | np.ndarray) -> np.ndarray:
+        """Arm state x = [q, v] from solve_bvp's interpolant, (2m,) or (2m, N)."""
+        return np.array(self.raw.sol(t)[: 2 * self.m], dtype=float)
+
+    def torque(self, t: float | np.ndarray) -> np.ndarray:
+        """Torque of Eq. 32 on the interpolant at times t, (m,) or (m, N) [N·m or N].
+
+        Uses the problem the result was solved on (:func:`solution_control`); a
+        result built without one (read back from a file) raises.
+        """
+        if self.problem is None:
+            raise InvalidValueError(
+                "result.problem", None, "the PMPProblem solved (use solution_control(task, ...))"
+            )
+        u = solution_control(None, self, np.atleast_1d(t), self.problem)
+        return u[:, 0] if np.ndim(t) == 0 else u
+
+    def __repr__(self) -> str:
+        return short_repr(self, ("success", "status", "payload", "final_time", "nodes"))
 
     @property
     def scaled_guess(self) -> tuple[np.ndarray, np.ndarray]:
@@ -229,217 +256,6 @@ def final_state_error(problem: PMPProblem, yb: np.ndarray, Wp, Wv) -> float:
     Wp = np.diag(np.broadcast_to(np.asarray(Wp, float), (m,))) if np.ndim(Wp) < 2 else Wp
     Wv = np.diag(np.broadcast_to(np.asarray(Wv, float), (m,))) if np.ndim(Wv) < 2 else Wv
     return float(0.5 * dq @ Wp @ dq + 0.5 * dv @ Wv @ dv)
-
-
-class _TimeLimit(Exception):
-    """Raised from the right-hand side when a solve_bvp call exceeds its time limit."""
-
-
-@dataclass
-class _Stopped:
-    """What :func:`_run` returns for a solve_bvp call stopped by its time limit."""
-
-    x: np.ndarray
-    y: np.ndarray
-    status: int = 5
-    message: str = "The wall-time limit of the solve_bvp call was exceeded."
-    niter: int = 0
-    rms_residuals: np.ndarray | None = None
-    success: bool = False
-
-    def sol(self, t):
-        t = np.asarray(t, dtype=float)
-        out = np.vstack([np.interp(t.ravel(), self.x, row) for row in self.y])
-        return out.reshape((self.y.shape[0], *t.shape))
-
-
-def _insertions(rms: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """solve_bvp's refinement rule: one node in intervals with tol < r < 100 tol, two above."""
-    return (
-        np.nonzero((rms > tol) & (rms < 100 * tol))[0],
-        np.nonzero(rms >= 100 * tol)[0],
-    )
-
-
-def _refined(x: np.ndarray, insert_1: np.ndarray, insert_2: np.ndarray) -> np.ndarray:
-    """The mesh x with solve_bvp's insertions: midpoints, and thirds (its ``modify_mesh``)."""
-    return np.sort(
-        np.hstack(
-            (
-                x,
-                0.5 * (x[insert_1] + x[insert_1 + 1]),
-                (2 * x[insert_2] + x[insert_2 + 1]) / 3,
-                (x[insert_2] + 2 * x[insert_2 + 1]) / 3,
-            )
-        )
-    )
-
-
-def _split(x: np.ndarray, intervals: np.ndarray, parts: int) -> np.ndarray:
-    """The mesh x with each of ``intervals`` split in ``parts`` equal parts."""
-    h = x[intervals + 1] - x[intervals]
-    extra = [x[intervals] + h * (j / parts) for j in range(1, parts)]
-    return np.sort(np.concatenate([x, *extra]))
-
-
-def diverging(residuals: list[float]) -> bool:
-    """Whether a refinement history (largest relative residual per mesh) is diverging.
-
-    True when the last residual is above :data:`DIVERGENCE_RESIDUAL` and at least
-    :data:`DIVERGENCE_GROWTH` times the one before: the Newton iterate is moving
-    away from a solution while solve_bvp splits nearly every interval in three.
-    """
-    return (
-        len(residuals) >= 2
-        and residuals[-1] > DIVERGENCE_RESIDUAL
-        and residuals[-1] >= DIVERGENCE_GROWTH * residuals[-2]
-    )
-
-
-def _run(
-    problem: PMPProblem,
-    t: np.ndarray,
-    y: np.ndarray,
-    tol: float,
-    max_nodes: int,
-    analytic_jacobian: bool = True,
-    time_limit: float = SOLVE_TIME_LIMIT,
-    divergence_stop: bool = True,
-    tail_split: bool = True,
-):
-    """solve_bvp, one mesh at a time, stopped early when diverging or after ``time_limit`` [s].
-
-    Each solve_bvp call gets ``max_nodes`` equal to its mesh size, so it runs
-    Newton's method on that mesh and returns (status 1) as soon as it would
-    refine; the mesh is then refined here by solve_bvp's own rule
-    (:func:`_insertions`, :func:`_refined`) and the solution's spline
-    interpolated on it, exactly what its internal loop does (with both options
-    off, bit for bit).  Two differences:
-
-    * ``divergence_stop``: a run whose residual :func:`diverging` says is
-      diverging stops with status 6 instead of tripling its mesh until
-      ``max_nodes`` (a diverging Case 1 probe: 56 → 166 → 496 nodes, a third of
-      a search's time).
-    * ``tail_split``: the end game.  Where the torques switch between free and
-      saturated the right-hand side has a kink, and solve_bvp's one node per bad
-      interval takes a mesh iteration per halving there (Case 1 at 10 kg:
-      76 → 77 → 78 → 79 → 80 nodes, a full Newton solve each).  When no interval
-      is above 100 tol and at most :data:`TAIL_INTERVALS` are above tol, each is
-      split in :data:`TAIL_SPLIT` parts instead (Case 1 at 10 kg: 8 → 6 mesh
-      iterations; a Fig. 1 search on Case 1 86 → 64, on puma-track 79 → 55).
-      Convergence is still solve_bvp's: every interval's residual ≤ tol.
-
-    Status 5: stopped by the time limit.
-    """
-    deadline = time.perf_counter() + time_limit
-
-    def fun(tt, yy):
-        if time.perf_counter() > deadline:
-            raise _TimeLimit
-        return problem.rhs(tt, yy)
-
-    kw = dict(
-        fun_jac=problem.jac if analytic_jacobian else None,
-        bc_jac=problem.bc_jac,
-        tol=tol,
-        bc_tol=BC_TOLERANCE,
-    )
-    iterations = 0
-    residuals: list[float] = []
-    t = np.asarray(t, dtype=float)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        try:
-            while True:
-                res = solve_bvp(fun, problem.bc, t, y, max_nodes=t.size, **kw)
-                iterations += res.niter
-                res.niter = iterations
-                residuals.append(float(np.max(res.rms_residuals)))
-                if res.status != 1:
-                    return res
-                insert_1, insert_2 = _insertions(res.rms_residuals, tol)
-                if t.size + insert_1.size + 2 * insert_2.size > max_nodes:
-                    return res  # status 1, as solve_bvp's own
-                if divergence_stop and diverging(residuals):
-                    res.status, res.success = 6, False
-                    res.message = (
-                        f"Diverging: the largest relative residual grew from "
-                        f"{residuals[-2]:.3g} to {residuals[-1]:.3g} on {t.size} nodes."
-                    )
-                    log.debug("solve_bvp stopped: %s", res.message)
-                    return res
-                tail = tail_split and insert_2.size == 0 and insert_1.size <= TAIL_INTERVALS
-                if tail and t.size + (TAIL_SPLIT - 1) * insert_1.size <= max_nodes:
-                    t = _split(res.x, insert_1, TAIL_SPLIT)
-                else:
-                    t = _refined(res.x, insert_1, insert_2)
-                y = res.sol(t)
-        except _TimeLimit:
-            log.info("solve_bvp stopped after %.3g s (time limit)", time_limit)
-            return _Stopped(t, np.asarray(y, dtype=float))
-
-
-def coarsen_guess(raw, nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """A warm start from a previous solution on at most ``nodes`` mesh points.
-
-    solve_bvp only refines meshes; handing it the previous (dense) mesh makes
-    meshes grow from probe to probe.  The previous solution's interpolant is
-    evaluated on a coarser mesh that keeps its node density profile (every
-    k-th node), and solve_bvp refines where the new solution needs it.
-    """
-    t = raw.x
-    if t.size <= nodes:
-        return t, raw.y
-    k = int(np.ceil(t.size / nodes))
-    tc = t[::k]
-    if tc[-1] != t[-1]:
-        tc = np.append(tc, t[-1])
-    return tc, raw.sol(tc)
-
-
-def rescale_guess(
-    guess: tuple[np.ndarray, np.ndarray], final_time: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Stretch a (t, y) guess to a new final time (for minimum-time searches)."""
-    t, y = guess
-    c = final_time / t[-1]
-    y = y.copy()
-    m = y.shape[0] // 4
-    y[m : 2 * m] /= c
-    return t * c, y
-
-
-def refine_guess(
-    guess: tuple[np.ndarray, np.ndarray], split: int = FINE_MESH_SPLIT, nodes: int = FINE_MESH_NODES
-) -> tuple[np.ndarray, np.ndarray]:
-    """A finer initial mesh: every interval of ``guess`` split in ``split``, plus a uniform mesh.
-
-    Parameters
-    ----------
-    guess
-        ``(t, y)``: mesh (N,) [s] and values (n, N).
-    split
-        Sub-intervals per interval of the guess [1].
-    nodes
-        Nodes of the uniform mesh merged in [1].
-
-    Returns
-    -------
-    t : (N',) [s], y : (n, N')
-        ``y`` linearly interpolated on the finer mesh.
-    """
-    t, y = guess
-    sub = np.linspace(0.0, 1.0, split + 1)[:-1]
-    fine = (t[:-1, None] + np.diff(t)[:, None] * sub).ravel()
-    fine = np.union1d(fine, np.linspace(t[0], t[-1], nodes)[1:-1])
-    # drop nodes closer than a tiny fraction of the span to their left neighbour (uniform
-    # nodes that coincide with guess nodes up to rounding): solve_bvp's residuals on an
-    # interval of length ~1e-16 are NaN, and it then refines four nodes at a time
-    keep = np.diff(fine, prepend=-np.inf) > MIN_INTERVAL * (t[-1] - t[0])
-    fine = np.append(fine[keep], t[-1])
-    if fine[-1] - fine[-2] <= MIN_INTERVAL * (t[-1] - t[0]):
-        fine = np.delete(fine, -2)
-    return fine, np.vstack([np.interp(fine, t, row) for row in y])
 
 
 def sharpness_steps(problem: PMPProblem) -> list[float]:
@@ -511,7 +327,7 @@ def solve_problem(
     def attempt(prob: PMPProblem, t, y, stage: str, factor: float = 1.0, nodes: int = max_nodes):
         t0 = time.perf_counter()
         res = _run(prob, t, y, tol, nodes, analytic_jacobian, time_limit)
-        ok = res.status == 0 and (accept is None or accept(res))
+        ok = res.status == TPBVPStatus.CONVERGED and (accept is None or accept(res))
         attempts.append(
             {
                 "strategy": strategy,
@@ -630,7 +446,7 @@ def solve_tpbvp(
             g = guess.raw.x, guess.raw.y
         else:
             g = coarsen_guess(guess.raw, task.solver.warm_nodes)
-        if abs(g[0][-1] - problem.final_time) > 1e-12:
+        if not same_time(g[0][-1], problem.final_time):
             g = rescale_guess(g, problem.final_time)
     elif hasattr(guess, "tpbvp_guess"):
         g = guess.tpbvp_guess(problem)
@@ -722,10 +538,16 @@ def package_result(
     law = ev_law[0]
     fe = final_state_error(problem, y[:, -1], task.accuracy.Wp, task.accuracy.Wv)
     bc = float(np.max(np.abs(problem.bc(y[:, 0], y[:, -1]))))
-    converged = res.status == 0
+    converged = res.status == TPBVPStatus.CONVERGED
     success = bool(converged and fe <= task.accuracy.epsilon)
-    status = int(res.status) if not converged else (0 if success else 4)
-    message = res.message if status != 4 else f"Eq. 33 error {fe:.3g} > epsilon"
+    if not converged:
+        status = TPBVPStatus(int(res.status))
+    else:
+        status = TPBVPStatus.CONVERGED if success else TPBVPStatus.FINAL_ERROR_TOO_LARGE
+    if status == TPBVPStatus.FINAL_ERROR_TOO_LARGE:
+        message = status.describe(final_error=fe)
+    else:
+        message = res.message  # solve_bvp's (the table's for 0-3) or mesh._run's (5, 6)
     base_up = base_lo = None
     if task.base_actuators is not None and ev.base_force is not None and ev.base_force.size:
         vr = problem.dynamics.base_states(t)[1]
@@ -760,4 +582,5 @@ def package_result(
         raw=res,
         task_name=task.name,
         scale=problem.scale,
+        problem=problem,
     )

@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from maxload._checks import diagonal_matrix_required
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
 from maxload.model.actuators import DCMotorBounds
@@ -48,6 +49,11 @@ if TYPE_CHECKING:
 
 #: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
 FD_STEP = 1e-7
+#: :func:`build_problem` re-times the base motion when t_f differs from its duration by
+#: more than this [s].  Not :data:`maxload.trajectory.TIME_MATCH`: this is no test of two
+#: final times being the same, it only skips a re-timing that would change nothing but
+#: rounding (a few ulps), and the recorded searches depend on it bit for bit.
+RETIME_THRESHOLD = 1e-15
 
 
 def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive: bool):
@@ -125,12 +131,8 @@ class PMPProblem:
         self.W1 = _weight("W1", W1, m, positive=False)
         self.W2 = _weight("W2", W2, m, positive=False)
         self.R = _weight("R", R, m, positive=True)
-        if bounds is not None and np.any(self.R != np.diag(np.diag(self.R))):
-            # Eq. 32 clips each torque on its own; that is the minimiser of H over the box
-            # of bounds only when R is diagonal.
-            raise InvalidValueError(
-                "R", self.R.tolist(), "a diagonal matrix when torques are bounded"
-            )
+        if bounds is not None:
+            diagonal_matrix_required("R", self.R)  # Eq. 32 clips each torque on its own
         self.scale = float(np.mean(np.diag(self.R)))
         self._W1 = self.W1 / self.scale
         self._W2 = self.W2 / self.scale
@@ -361,7 +363,7 @@ def build_problem(
     """
     motion = task.base_motion
     tf = task.final_time if final_time is None else float(final_time)
-    if abs(tf - motion.duration) > 1e-15:
+    if abs(tf - motion.duration) > RETIME_THRESHOLD:
         motion = motion.with_duration(tf)
     if task.dynamics is None:
         dynamics = ReducedDynamics(task.robot, motion, payload=payload)

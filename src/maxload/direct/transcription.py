@@ -1,0 +1,525 @@
+"""Direct transcription of the maximum-payload problem: the NLP, its constraints and derivatives.
+
+The indirect method (§4, :mod:`maxload.search.payload`) fixes the payload, solves the
+Pontryagin TPBVP of a smooth surrogate cost (Eq. 25–33) and grows the payload
+(Fig. 1).  The direct method states the paper's *original* problem (§3,
+Eq. 11–14) as a single nonlinear programme and lets an NLP solver find the
+payload and the motion together:
+
+    maximise    m_p
+    over        m_p, and q_nr, v_nr, a_nr at every collocation point
+    subject to  q̇_nr = v_nr,  v̇_nr = a_nr                  (collocation, below)
+                x(0) = x₀,  x(t_f) = x_f                     (Eq. 12–13)
+                U⁻(v_nr) ≤ RNEA_nr(q, v, a; m_p) ≤ U⁺(v_nr)    (Eq. 14, 24)
+                B⁻(v_r) ≤ RNEA_r(q, v, a; m_p) ≤ B⁺(v_r)       (base drive, when bounded)
+
+with the base coordinates ``q_r(t), v_r(t), a_r(t)`` prescribed by the task's
+base motion (§2.1) and ``q = [q_r, q_nr]`` etc.  This is the inverse-dynamics
+form: the arm torques are *eliminated*, ``u = RNEA_nr(q, v, a)`` (the arm rows
+of Eq. 7–8), so the controls of the NLP are the arm accelerations and the
+dynamics enter only through the torque-bound constraints.  The base drive's
+force is not a control; it is the base rows of RNEA along the motion, and its
+DC-motor bound is one more path constraint (Table III, Case 2).
+
+The payload enters linearly: RNEA is linear in the inertial parameters, so
+``RNEA(q, v, a; m_p) = τ₀ + m_p (τ₁ − τ₀)`` with ``τ₀``, ``τ₁`` the inverse
+dynamics of two copies of the robot carrying 0 kg and 1 kg.  Values and first
+derivatives come from Pinocchio (``rnea``, ``computeRNEADerivatives``).
+
+Discretisation
+--------------
+``nodes`` mesh points ``t_k = k t_f / (nodes − 1)``, uniform.
+
+* ``"trapezoidal"``: the collocation points are the nodes; per interval
+  ``q_{k+1} − q_k = h (v_k + v_{k+1}) / 2`` and ``v_{k+1} − v_k = h (a_k + a_{k+1}) / 2``.
+  Torque bounds at the nodes; the torque is linear between them.  Second order.
+* ``"hermite-simpson"`` (separated form): the collocation points are the nodes
+  and the interval midpoints (2·nodes − 1 points); per interval Simpson's rule
+  ``x_{k+1} − x_k = h (f_k + 4 f_c + f_{k+1}) / 6`` and the Hermite midpoint
+  ``x_c = (x_k + x_{k+1}) / 2 + h (f_k − f_{k+1}) / 8`` with ``x = [q, v]``,
+  ``f = [v, a]``.  Torque bounds at nodes and midpoints; the torque is
+  quadratic on each interval.  Fourth order where the solution is smooth.
+
+The collocation constraints are divided by h (so their residuals are
+velocities and accelerations) and the torque bounds by the stall torques
+(so they read ``−1 ≤ (τ + K₂ v) / K₁ ≤ 1``).
+
+The maximum-payload optimum is bang-bang (torques on their bounds, switching):
+across a switch the discrete torque ramps over one interval, so the discrete
+payload approaches the continuous one at second order in h for both schemes.
+
+The NLP is solved by :mod:`maxload.direct.solve` (IPOPT through CasADi).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from maxload.base_motion import quintic
+from maxload.errors import InvalidValueError
+from maxload.indirect.bvp import TPBVPResult, solution_control
+from maxload.indirect.pmp import build_problem
+from maxload.trajectory import Trajectory, same_time
+
+if TYPE_CHECKING:
+    from maxload.model.robot import Robot
+    from maxload.task import Task
+
+#: Transcription schemes.
+METHODS = ("trapezoidal", "hermite-simpson")
+#: Default number of mesh nodes.
+DEFAULT_NODES = 100
+#: Relative forward-difference step of the Hessian of the Lagrangian [1].
+FD_STEP = 1e-7
+
+
+# --------------------------------------------------------------- the problem
+class DirectTranscription:
+    """The maximum-payload NLP of one task on one mesh (build and inspect; no solving).
+
+    Variables ``w = [m_p, z_0, …, z_{P−1}]`` with ``z_j = [q_j, v_j, a_j]`` (3m
+    each) at the collocation points; constraints ``g = [collocation (linear);
+    torque bounds at every point]``, see the module docstring.
+
+    Parameters
+    ----------
+    task
+        The task (robot, base motion, boundary states, actuators, final time).
+    nodes
+        Mesh nodes, ≥ 3.
+    method
+        ``"trapezoidal"`` or ``"hermite-simpson"``.
+
+    Attributes
+    ----------
+    t : (P,) [s]
+        Collocation points.
+    n_w, n_g, n_lin : int
+        Variables, constraints, and linear (collocation) constraints.
+    lbw, ubw : (n_w,)
+        Variable bounds (boundary states fixed; 0 ≤ m_p ≤ payload_max).
+    lbg, ubg : (n_g,)
+        Constraint bounds.
+    jac_rows, jac_cols, hess_rows, hess_cols : int arrays
+        Sparsity of the constraint Jacobian and of the upper triangle of the
+        Hessian of the Lagrangian, in the order of :meth:`jacobian` and
+        :meth:`hessian`.
+    """
+
+    def __init__(self, task: Task, nodes: int = DEFAULT_NODES, method: str = "trapezoidal") -> None:
+        if method not in METHODS:
+            raise InvalidValueError("method", method, f"one of {list(METHODS)}")
+        if isinstance(nodes, bool) or not isinstance(nodes, int | np.integer) or nodes < 3:
+            raise InvalidValueError("nodes", nodes, "an integer ≥ 3")
+        self.task = task
+        self.method = method
+        self.nodes = int(nodes)
+        robot = task.robot
+        self.m = m = robot.n_arm
+        self.final_time = tf = float(task.final_time)
+        # robot copies carrying 0 kg, 1 kg and the current iterate's payload
+        self._robots = [robot.at_payload(0.0), robot.at_payload(1.0), robot.at_payload(0.0)]
+        self.P = P = self.nodes if method == "trapezoidal" else 2 * self.nodes - 1
+        self.t = np.linspace(0.0, tf, P)
+        self.h = tf / (self.nodes - 1)
+        qr, vr, ar = task.base_motion(self.t)
+        self._Q = np.zeros((P, robot.nq))
+        self._V = np.zeros((P, robot.nv))
+        self._A = np.zeros((P, robot.nv))
+        self._Q[:, robot.base_q] = np.asarray(qr).T
+        self._V[:, robot.base_v] = np.asarray(vr).T
+        self._A[:, robot.base_v] = np.asarray(ar).T
+        self.v_base = np.asarray(vr, dtype=float).reshape(robot.n_base, P)
+        self._arm_q, self._arm_v = robot.arm_q, robot.arm_v
+        # variables
+        self.n_w = 1 + 3 * m * P
+        base = 1 + 3 * m * np.arange(P)[:, None]
+        self.iq = base + np.arange(m)
+        self.iv = base + m + np.arange(m)
+        self.ia = base + 2 * m + np.arange(m)
+        self.lbw = np.full(self.n_w, -np.inf)
+        self.ubw = np.full(self.n_w, np.inf)
+        self.lbw[0], self.ubw[0] = 0.0, float(task.search.payload_max)
+        for j, x in ((0, task.x0), (P - 1, task.xf)):
+            self.lbw[self.iq[j]] = self.ubw[self.iq[j]] = x[:m]
+            self.lbw[self.iv[j]] = self.ubw[self.iv[j]] = x[m:]
+        # rows of RNEA that are bounded: the arm's, then the base drive's
+        self.bounded_base = task.base_actuators is not None and robot.n_base > 0
+        self.rows = np.concatenate([robot.arm_v, robot.base_v if self.bounded_base else []])
+        self.rows = self.rows.astype(int)
+        self.n_c = self.rows.size
+        k1 = [task.actuators.k1]
+        k2 = [task.actuators.k2]
+        if self.bounded_base:
+            k1.append(task.base_actuators.k1)
+            k2.append(task.base_actuators.k2)
+        self.k1 = np.concatenate(k1)
+        self.k2 = np.concatenate(k2)
+        self._build_linear()
+        self.n_g = self.n_lin + self.n_c * P
+        # torque bounds: −1 ≤ (τ + K₂ v) / K₁ ≤ 1; the base velocity is known, so its term
+        # moves into the bounds
+        lb = -np.ones((P, self.n_c))
+        ub = np.ones((P, self.n_c))
+        if self.bounded_base:
+            shift = (
+                task.base_actuators.k2[:, None] * self.v_base / task.base_actuators.k1[:, None]
+            ).T
+            lb[:, m:] -= shift
+            ub[:, m:] -= shift
+        self.lbg = np.concatenate([np.zeros(self.n_lin), lb.ravel()])
+        self.ubg = np.concatenate([np.zeros(self.n_lin), ub.ravel()])
+        self._build_sparsity()
+        # flat indices, into a flattened [∂τ/∂q, ∂τ/∂v, M] stack of nv × nv matrices, of the
+        # (bounded rows × arm columns) blocks; M through its upper triangle (all Pinocchio
+        # versions fill that one)
+        nv = robot.nv
+        r, c = np.meshgrid(self.rows, robot.arm_v, indexing="ij")
+        rc = (r * nv + c).ravel()
+        rc_sym = (np.minimum(r, c) * nv + np.maximum(r, c)).ravel()
+        self._cut = np.concatenate([rc, nv * nv + rc, 2 * nv * nv + rc_sym])
+        # the last jacobian's w[1:] and derivative blocks of the 0 kg and 1 kg copies
+        self._jac_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.n_constraint_evals = 0
+        self.n_jacobian_evals = 0
+        self.n_hessian_evals = 0
+
+    # ------------------------------------------------------------ structure
+    def _build_linear(self) -> None:
+        m, h = self.m, self.h
+        rows: list[np.ndarray] = []
+        cols: list[np.ndarray] = []
+        vals: list[np.ndarray] = []
+        row = 0
+
+        def add(terms: list[tuple[np.ndarray, float]]) -> None:
+            nonlocal row
+            for idx, c in terms:
+                rows.append(row + np.arange(m))
+                cols.append(idx)
+                vals.append(np.full(m, c))
+            row += m
+
+        iq, iv, ia = self.iq, self.iv, self.ia
+        if self.method == "trapezoidal":
+            self.collocation_rows = 2 * m
+            for k in range(self.nodes - 1):
+                add([(iq[k + 1], 1 / h), (iq[k], -1 / h), (iv[k], -0.5), (iv[k + 1], -0.5)])
+                add([(iv[k + 1], 1 / h), (iv[k], -1 / h), (ia[k], -0.5), (ia[k + 1], -0.5)])
+        else:
+            self.collocation_rows = 4 * m
+            for k in range(self.nodes - 1):
+                a, c, b = 2 * k, 2 * k + 1, 2 * k + 2
+                for x, f in ((iq, iv), (iv, ia)):
+                    add(
+                        [
+                            (x[b], 1 / h),
+                            (x[a], -1 / h),
+                            (f[a], -1 / 6),
+                            (f[c], -4 / 6),
+                            (f[b], -1 / 6),
+                        ]
+                    )
+                    add(
+                        [
+                            (x[c], 1 / h),
+                            (x[a], -0.5 / h),
+                            (x[b], -0.5 / h),
+                            (f[a], -1 / 8),
+                            (f[b], 1 / 8),
+                        ]
+                    )
+        self.n_lin = row
+        self._lin_rows = np.concatenate(rows)
+        self._lin_cols = np.concatenate(cols)
+        self._lin_vals = np.concatenate(vals)
+
+    def _build_sparsity(self) -> None:
+        m, P, n_c = self.m, self.P, self.n_c
+        # nonlinear Jacobian block of point j: rows n_c × columns [m_p, q_j, v_j, a_j]
+        zc = np.hstack([self.iq, self.iv, self.ia])  # (P, 3m)
+        cols = np.hstack([np.zeros((P, 1), dtype=int), zc])  # (P, 1 + 3m)
+        r = self.n_lin + n_c * np.arange(P)[:, None] + np.arange(n_c)  # (P, n_c)
+        nl_rows = np.repeat(r[:, :, None], 1 + 3 * m, axis=2)
+        nl_cols = np.repeat(cols[:, None, :], n_c, axis=1)
+        self.jac_rows = np.concatenate([self._lin_rows, nl_rows.ravel()])
+        self.jac_cols = np.concatenate([self._lin_cols, nl_cols.ravel()])
+        # Hessian of the Lagrangian, upper triangle: (m_p, z_j) and the structurally non-zero
+        # entries of the z_j block (τ is linear in a and M does not depend on v)
+        kind = np.repeat([0, 1, 2], m)  # q, v, a
+        ii, jj = np.triu_indices(3 * m)
+        keep = ~((kind[ii] >= 1) & (kind[jj] == 2))
+        self._hb_i, self._hb_j = ii[keep], jj[keep]
+        h_rows = [np.zeros((P, 3 * m), dtype=int), zc[:, self._hb_i]]
+        h_cols = [zc, zc[:, self._hb_j]]
+        self.hess_rows = np.hstack(h_rows).ravel()
+        self.hess_cols = np.hstack(h_cols).ravel()
+
+    # ------------------------------------------------------------ variables
+    def unpack(self, w: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``(m_p [kg], q (m, P) [rad], v (m, P) [rad/s], a (m, P) [rad/s²])`` from w."""
+        w = np.asarray(w, dtype=float)
+        return float(w[0]), w[self.iq].T.copy(), w[self.iv].T.copy(), w[self.ia].T.copy()
+
+    def pack(self, payload: float, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """w from m_p [kg] and (m, P) arrays of q, v, a."""
+        w = np.empty(self.n_w)
+        w[0] = payload
+        w[self.iq] = np.asarray(q).T
+        w[self.iv] = np.asarray(v).T
+        w[self.ia] = np.asarray(a).T
+        return w
+
+    def initial_guess(self, warm_start: Trajectory | None = None) -> np.ndarray:
+        """w₀: the rest-to-rest quintic from x₀ to x_f at m_p,min, or a previous solution.
+
+        A :class:`~maxload.indirect.bvp.TPBVPResult` is interpolated with solve_bvp's
+        interpolant; its torque (Eq. 32) is turned into accelerations by the
+        reduced dynamics at its payload.  A
+        :class:`~maxload.direct.solve.DirectResult` (``kind == "direct"``: another
+        mesh or scheme) is interpolated by its ``state`` and ``acceleration``.
+        """
+        task, m, t = self.task, self.m, self.t
+        if warm_start is None:
+            s, ds, dds = quintic(t, self.final_time)
+            q0, qf = task.x0[:m], task.xf[:m]
+            d = (qf - q0)[:, None]
+            return self.pack(task.search.payload_min, q0[:, None] + d * s, d * ds, d * dds)
+        if isinstance(warm_start, Trajectory) and warm_start.kind == "direct":
+            x = warm_start.state(t)
+            return self.pack(warm_start.payload, x[:m], x[m:], warm_start.acceleration(t))
+        if isinstance(warm_start, TPBVPResult):
+            if not same_time(warm_start.final_time, self.final_time):
+                raise InvalidValueError(
+                    "warm_start.final_time", warm_start.final_time, f"{self.final_time} s"
+                )
+            y = warm_start.raw.sol(t)
+            q, v = y[:m], y[m : 2 * m]
+            u = solution_control(task, warm_start, t)
+            problem = build_problem(task, warm_start.payload)
+            a = problem.dynamics.evaluate(t, q, v, u, derivatives=False).a
+            return self.pack(warm_start.payload, q, v, a)
+        raise InvalidValueError(
+            "warm_start", type(warm_start).__name__, "a TPBVPResult, a DirectResult or None"
+        )
+
+    # ------------------------------------------------------------ evaluation
+    def _configurations(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Full ``(Q (P, nq) [rad, m], V (P, nv) [rad/s, m/s], A (P, nv) [rad/s², m/s²])``.
+
+        The base coordinates come from the prescribed base motion, the arm's from w.
+        """
+        Q, V, A = self._Q.copy(), self._V.copy(), self._A.copy()
+        Q[:, self._arm_q] = w[self.iq]
+        V[:, self._arm_v] = w[self.iv]
+        A[:, self._arm_v] = w[self.ia]
+        return Q, V, A
+
+    def _set_payload(self, mp: float) -> None:
+        mp = max(float(mp), 0.0)
+        if mp != self._robots[2].payload:
+            self._robots[2] = self._robots[2].at_payload(mp)
+
+    def _rnea_derivatives(
+        self,
+        robot: Robot,
+        Q: np.ndarray,
+        V: np.ndarray,
+        A: np.ndarray,
+        tau: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The analytic RNEA derivatives of one robot copy at N configurations.
+
+        One ``computeRNEADerivatives`` call per configuration (Pinocchio has no
+        batched derivatives); its three (nv, nv) outputs are copied whole into a
+        stack and cut to the bounded rows × arm columns by one ``np.take``
+        after the loop.
+
+        Parameters
+        ----------
+        robot
+            One of the robot copies (its model and data are used).
+        Q : (N, nq) [rad, m]
+        V : (N, nv) [rad/s, m/s]
+        A : (N, nv) [rad/s², m/s²]
+        tau : (N, nv) or None
+            Filled with τ = RNEA(q, v, a) [N·m or N] when given.
+
+        Returns
+        -------
+        (N, 3, n_c, m) array
+            ``[∂τ/∂q [N·m/rad], ∂τ/∂v [N·m·s/rad], ∂τ/∂a = M [kg·m²]]`` per
+            configuration (bounded rows × arm columns; N or kg·m for base rows).
+        """
+        n, nv = len(Q), self._V.shape[1]
+        full = np.empty((n, 3, nv, nv))
+        model, data = robot.model, robot.data
+        derivatives = pin.computeRNEADerivatives
+        if tau is None:
+            for q, v, a, out in zip(Q, V, A, full, strict=True):
+                out[0], out[1], out[2] = derivatives(model, data, q, v, a)
+        else:
+            live = data.tau
+            if np.shares_memory(live, data.tau):  # the binding hands out views of Data::tau
+                for q, v, a, out, t in zip(Q, V, A, full, tau, strict=True):
+                    out[0], out[1], out[2] = derivatives(model, data, q, v, a)
+                    t[...] = live
+            else:
+                for q, v, a, out, t in zip(Q, V, A, full, tau, strict=True):
+                    out[0], out[1], out[2] = derivatives(model, data, q, v, a)
+                    t[...] = data.tau
+        # np.take, not [:, cut] (which may come out in F order): each (n_c, m) block C-ordered,
+        # so that _contract hands BLAS the strides the per-point products had
+        cut = np.take(full.reshape(n, -1), self._cut, axis=1)
+        return cut.reshape(n, 3, self.n_c, self.m)
+
+    @staticmethod
+    def _contract(d: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """``G = [(∂τ/∂q)ᵀ μ, (∂τ/∂v)ᵀ μ, Mᵀ μ]`` for stacks of derivative blocks.
+
+        Parameters
+        ----------
+        d : (..., 3, n_c, m)
+            Derivative blocks, as :meth:`_rnea_derivatives` returns them.
+        mu : (..., n_c) [1/(N·m) or 1/N]
+            Weights of the constraint rows, broadcast against ``d.shape[:-3]``.
+
+        Returns
+        -------
+        (..., 3m) array
+            The weighted sums over the rows: one BLAS matrix-vector product per
+            block, with the operands and strides of a per-point ``Dᵀ @ μ`` on a
+            C-ordered block, hence rounded as that one is (``einsum`` is not:
+            BLAS fuses multiply and add).
+        """
+        g = np.matmul(d.swapaxes(-1, -2), mu[..., None, :, None])
+        return g.reshape(*g.shape[:-3], 3 * d.shape[-1])
+
+    def inverse_dynamics(self, w: np.ndarray) -> np.ndarray:
+        """RNEA(q, v, a; m_p) at every collocation point, (P, nv) [N·m or N]."""
+        w = np.asarray(w, dtype=float)
+        Q, V, A = self._configurations(w)
+        r0, r1 = self._robots[0], self._robots[1]
+        t0 = np.empty((self.P, self._V.shape[1]))
+        t1 = np.empty_like(t0)
+        rnea = pin.rnea
+        for q, v, a, x0, x1 in zip(Q, V, A, t0, t1, strict=True):
+            x0[...] = rnea(r0.model, r0.data, q, v, a)
+            x1[...] = rnea(r1.model, r1.data, q, v, a)
+        return t0 + float(w[0]) * (t1 - t0)
+
+    def constraints(self, w: np.ndarray) -> np.ndarray:
+        """g(w), (n_g,): collocation residuals / h, then (τ + K₂ v) / K₁ per point."""
+        self.n_constraint_evals += 1
+        w = np.asarray(w, dtype=float).ravel()
+        lin = np.bincount(
+            self._lin_rows, weights=self._lin_vals * w[self._lin_cols], minlength=self.n_lin
+        )
+        tau = self.inverse_dynamics(w)[:, self.rows]
+        tau[:, : self.m] += self.k2[: self.m] * w[self.iv]
+        return np.concatenate([lin, (tau / self.k1).ravel()])
+
+    def jacobian(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(g(w), ∂g/∂w values in the order of ``jac_rows``, ``jac_cols``).
+
+        The derivatives of the 0 kg and 1 kg copies are kept for a
+        :meth:`hessian` call at the same w (IPOPT asks for both at every iterate).
+        """
+        self.n_jacobian_evals += 1
+        w = np.asarray(w, dtype=float).ravel()
+        m, P, n_c = self.m, self.P, self.n_c
+        mp = float(w[0])
+        Q, V, A = self._configurations(w)
+        r0, r1 = self._robots[0], self._robots[1]
+        tau0 = np.empty((P, self._V.shape[1]))
+        tau1 = np.empty_like(tau0)
+        d0 = self._rnea_derivatives(r0, Q, V, A, tau0)
+        d1 = self._rnea_derivatives(r1, Q, V, A, tau1)
+        self._jac_cache = (w[1:].copy(), d0, d1)
+        t0, t1 = tau0[:, self.rows], tau1[:, self.rows]
+        tau = t0 + mp * (t1 - t0)
+        blocks = np.empty((P, n_c, 1 + 3 * m))
+        blocks[:, :, 0] = t1 - t0
+        d = d0 + mp * (d1 - d0)  # (P, [q, v, a], n_c, m)
+        blocks[:, :, 1:] = d.transpose(0, 2, 1, 3).reshape(P, n_c, 3 * m)
+        idx = np.arange(m)
+        blocks[:, idx, 1 + m + idx] += self.k2[:m]
+        tau[:, :m] += self.k2[:m] * w[self.iv]
+        blocks /= self.k1[None, :, None]
+        lin = np.bincount(
+            self._lin_rows, weights=self._lin_vals * w[self._lin_cols], minlength=self.n_lin
+        )
+        g = np.concatenate([lin, (tau / self.k1).ravel()])
+        return g, np.concatenate([self._lin_vals, blocks.ravel()])
+
+    def hessian(self, w: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
+        """Upper triangle of ∇²(λ_gᵀ g) in the order of ``hess_rows``, ``hess_cols``.
+
+        Per point j, with μ = λ_j / K₁ and G(z) = (∂τ/∂z)ᵀ μ (analytic):
+        ∂²/∂z² is the forward difference of G over q and v (the a-columns follow
+        by symmetry, τ being linear in a), and ∂²/∂m_p∂z = (∂(τ₁ − τ₀)/∂z)ᵀ μ.
+        Points where μ = 0 contribute nothing and cost nothing.  The Pinocchio
+        calls (2 + 2m per point, or 2m when :meth:`jacobian` was last called at
+        the same w) run in one loop; the products with μ, the differences and
+        the symmetrisation are done for all points at once.
+        """
+        self.n_hessian_evals += 1
+        w = np.asarray(w, dtype=float).ravel()
+        lam = np.asarray(lam_g, dtype=float).ravel()[self.n_lin :].reshape(self.P, self.n_c)
+        mu = lam / self.k1
+        m, P, n_c = self.m, self.P, self.n_c
+        self._set_payload(float(w[0]))
+        r0, r1, rm = self._robots
+        out = np.zeros((P, 3 * m + self._hb_i.size))  # [cross (m_p, z_j) | block (z_j, z_j)]
+        active = np.flatnonzero(np.any(mu, axis=1))
+        n_a = active.size
+        if n_a == 0:
+            return out.ravel()
+        mu = mu[active]
+        Q, V, A = self._configurations(w)
+        Q, V, A = Q[active], V[active], A[active]
+        cache = self._jac_cache
+        if cache is not None and np.array_equal(cache[0], w[1:]):
+            d0, d1 = cache[1][active], cache[2][active]
+        else:
+            d0 = self._rnea_derivatives(r0, Q, V, A)
+            d1 = self._rnea_derivatives(r1, Q, V, A)
+        g0 = self._contract(d0, mu)
+        g1 = self._contract(d1, mu)
+        cross = g1 - g0
+        gm = g0 + rm.payload * cross
+        # perturbed configurations (point, k, [q_k + δ, v_k + δ]) [rad, rad/s]
+        arm_q, arm_v = self._arm_q, self._arm_v
+        step_q = FD_STEP * np.maximum(1.0, np.abs(Q[:, arm_q]))  # (n_a, m)
+        step_v = FD_STEP * np.maximum(1.0, np.abs(V[:, arm_v]))
+        Qp = np.repeat(Q, 2 * m, axis=0)
+        Vp = np.repeat(V, 2 * m, axis=0)
+        Ap = np.repeat(A, 2 * m, axis=0)
+        k = np.arange(m)
+        Qp.reshape(n_a, m, 2, -1)[:, k, 0, arm_q] += step_q
+        Vp.reshape(n_a, m, 2, -1)[:, k, 1, arm_v] += step_v
+        dp = self._rnea_derivatives(rm, Qp, Vp, Ap).reshape(n_a, m, 2, 3, n_c, m)
+        gp = self._contract(dp, mu[:, None, None, :])  # (n_a, m, 2, 3m)
+        steps = np.stack([step_q, step_v], axis=-1)  # (n_a, m, 2)
+        cols = (gp - gm[:, None, None, :]) / steps[..., None]  # cols[:, k, t] = H[:, t m + k]
+        H = np.empty((n_a, 3 * m, 3 * m))
+        H[:, :, : 2 * m] = cols.transpose(0, 3, 2, 1).reshape(n_a, 3 * m, 2 * m)
+        H[:, : 2 * m, 2 * m :] = H[:, 2 * m :, : 2 * m].transpose(0, 2, 1)
+        S = H[:, : 2 * m, : 2 * m]
+        H[:, : 2 * m, : 2 * m] = 0.5 * (S + S.transpose(0, 2, 1))
+        out[active, : 3 * m] = cross
+        out[active, 3 * m :] = H[:, self._hb_i, self._hb_j]
+        return out.ravel()
+
+    def violation(self, w: np.ndarray) -> float:
+        """Largest violation of the (scaled) constraints and variable bounds at w."""
+        w = np.asarray(w, dtype=float).ravel()
+        g = self.constraints(w)
+        viol = np.concatenate([self.lbg - g, g - self.ubg, self.lbw - w, w - self.ubw, [0.0]])
+        return float(np.max(viol[np.isfinite(viol)]))
+
+
+__all__ = ["DEFAULT_NODES", "FD_STEP", "METHODS", "DirectTranscription"]
