@@ -16,6 +16,7 @@ from maxload.verification import (
     VERIFY_ATOL,
     VERIFY_RTOL,
     interpolant_at,
+    open_loop_control,
     open_loop_rhs,
     solution_control,
     verify,
@@ -124,6 +125,55 @@ def test_open_loop_rhs_matches_reference(solved) -> None:
         clipped += int(sat.sum())
         np.testing.assert_allclose(fast(t, x), want, rtol=1e-10, atol=1e-10)
     assert clipped > 0  # the bounds are active somewhere
+
+
+#: Largest admissible |fast − law| of a free open-loop torque, relative to the stall torque
+#: [1].  Measured: 1.5e-14.  Not zero: the law (PMPProblem.control) forms Z = M⁻¹ explicitly,
+#: the replay solves M z = p₂ (what the textbook simulation does, to whose final state
+#: verify must agree to 1e-9: with the law's inverse the replay's final state moves by
+#: ~5e-6, through the step-size control at the torque switches).
+LAW_AGREEMENT = 1e-13
+
+
+@pytest.mark.parametrize("costate_gain", [1.0, 3.0])
+def test_open_loop_control_is_the_control_law(solved, costate_gain) -> None:
+    """The fast scalar Eq. 32 of the replay is PMPProblem.control, the one control law.
+
+    At random times on the solution's interpolant (ψ₂ also tripled, so that more torques
+    are clipped), the torque of :func:`open_loop_control` equals
+    ``problem.control(M⁻¹, p₂, v).u`` (through :func:`solution_control`) bit for bit where
+    both clip, and to :data:`LAW_AGREEMENT` of the stall torque where the torque is free.
+    """
+    task, r = solved
+    problem = build_problem(task, r.payload, final_time=r.final_time)
+    m = problem.m
+    gain = np.ones(4 * m)
+    gain[3 * m :] = costate_gain
+
+    class _Raw:  # the interpolant with ψ₂ scaled: a function of t like solve_bvp's
+        @staticmethod
+        def sol(t):
+            return r.raw.sol(t) * (gain if np.ndim(t) == 0 else gain[:, None])
+
+    class _Result:
+        raw = _Raw()
+        payload = r.payload
+        final_time = r.final_time
+
+    fake = _Result()
+    control = open_loop_control(task, problem, fake)
+    motion = problem.dynamics.base_motion
+    ts = np.random.default_rng(4).uniform(0.0, r.final_time, 300)
+    law = solution_control(task, fake, ts, problem)
+    fast = np.column_stack([control(float(t), motion(float(t))) for t in ts])
+    v = fake.raw.sol(ts)[m : 2 * m]
+    up, lo = task.actuators.upper(v), task.actuators.lower(v)
+    clipped = (law == up) | (law == lo)
+    both = clipped & ((fast == up) | (fast == lo))
+    assert both.sum() > 0.1 * both.size and (~clipped).sum() > 0.1 * both.size
+    np.testing.assert_array_equal(fast[both], law[both])
+    k1 = task.actuators.k1[:, None]
+    assert np.max(np.abs(fast - law) / k1) <= LAW_AGREEMENT
 
 
 def _textbook_final_state(task, result) -> tuple[np.ndarray, np.ndarray]:

@@ -6,12 +6,12 @@ state and the torque bounds on a fine grid are checked.  The two differ only in
 how the torque at t is produced and in the tolerances.
 
 TPBVP solutions (:func:`verify`): the solution's control ``u(t)`` (Eq. 32
-evaluated on solve_bvp's continuous state–costate interpolant) is applied open loop: the reduced dynamics are
-integrated forward from the initial state with ``solve_ivp`` (DOP853,
-rtol = 1e-8, atol = 1e-10: far below the 1e-3 acceptance), and we report the
-final-state error against the target and the worst violation of the
-speed-dependent torque bounds on a fine time grid, evaluated both with the
-solution's own velocities and with the simulated ones.
+evaluated on solve_bvp's continuous state–costate interpolant) is applied open
+loop: the reduced dynamics are integrated forward from the initial state with
+``solve_ivp`` (DOP853, rtol = 1e-8, atol = 1e-10: far below the 1e-3
+acceptance), and we report the final-state error against the target and the
+worst violation of the speed-dependent torque bounds on a fine time grid,
+evaluated both with the solution's own velocities and with the simulated ones.
 
 The right-hand side (:func:`open_loop_rhs`) is the cost of a verification: ~1400 calls
 for Case 1.  It evaluates the base motion once per call for control and dynamics and

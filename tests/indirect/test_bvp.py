@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import maxload
-import maxload.indirect.bvp as bvp
+import maxload.indirect.mesh as mesh
 from maxload.indirect.bvp import TPBVPResult, diverging, initial_guess, solve_tpbvp
 from maxload.indirect.pmp import build_problem
 
@@ -56,7 +56,8 @@ def test_case1_controls_respect_bounds_and_follow_eq32(case1, case1_10kg) -> Non
 
 def test_result_is_callable_and_consistent(case1_10kg) -> None:
     r = case1_10kg
-    y = r(r.t)
+    y = r.state_costate(r.t)  # [q, v, ψ₁, ψ₂]; r(t) is the Trajectory's state [q, v]
+    np.testing.assert_array_equal(r(r.t), y[:4])
     np.testing.assert_allclose(y[:2], r.q, atol=1e-12)
     np.testing.assert_allclose(y[4:], r.costate, rtol=1e-12, atol=1e-12)
     assert r.summary()["nodes"] == r.nodes
@@ -138,10 +139,10 @@ def test_mesh_by_mesh_run_is_solve_bvp_bit_for_bit(case1) -> None:
                 fun_jac=prob.jac,
                 bc_jac=prob.bc_jac,
                 tol=1e-3,
-                bc_tol=bvp.BC_TOLERANCE,
+                bc_tol=mesh.BC_TOLERANCE,
                 max_nodes=400,
             )
-        ours = bvp._run(
+        ours = mesh._run(
             build_problem(case1, payload),
             t,
             y,
@@ -174,7 +175,7 @@ def test_diverging_solve_stops_early_with_status_6(case1) -> None:
     assert stopped.message.startswith("Diverging")
     prob = build_problem(case1, 26.0)
     t, y = initial_guess(prob)
-    full = bvp._run(
+    full = mesh._run(
         prob,
         t,
         y,
@@ -191,8 +192,8 @@ def test_tail_split_takes_fewer_mesh_iterations_to_the_same_tolerance(case1) -> 
     """The end-game split (few intervals left above tol): fewer iterations, same optimum."""
     prob = build_problem(case1, 10.0)
     t, y = initial_guess(prob)
-    plain = bvp._run(build_problem(case1, 10.0), t, y, 1e-3, 1000, tail_split=False)
-    split = bvp._run(build_problem(case1, 10.0), t, y, 1e-3, 1000)
+    plain = mesh._run(build_problem(case1, 10.0), t, y, 1e-3, 1000, tail_split=False)
+    split = mesh._run(build_problem(case1, 10.0), t, y, 1e-3, 1000)
     assert plain.status == 0 and split.status == 0
     assert split.niter < plain.niter
     assert np.max(split.rms_residuals) <= 1e-3  # solve_bvp's own convergence test
@@ -201,5 +202,5 @@ def test_tail_split_takes_fewer_mesh_iterations_to_the_same_tolerance(case1) -> 
 
 def test_split_mesh() -> None:
     x = np.array([0.0, 1.0, 3.0, 4.0])
-    np.testing.assert_allclose(bvp._split(x, np.array([1]), 4), [0, 1, 1.5, 2, 2.5, 3, 4])
-    np.testing.assert_allclose(bvp._split(x, np.array([0, 2]), 2), [0, 0.5, 1, 3, 3.5, 4])
+    np.testing.assert_allclose(mesh._split(x, np.array([1]), 4), [0, 1, 1.5, 2, 2.5, 3, 4])
+    np.testing.assert_allclose(mesh._split(x, np.array([0, 2]), 2), [0, 0.5, 1, 3, 3.5, 4])

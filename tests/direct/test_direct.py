@@ -1,4 +1,4 @@
-"""Direct transcription (maxload.direct.nlp) against closed forms, the indirect search and replays.
+"""Direct transcription (maxload.direct) against closed forms, the indirect search and replays.
 
 Tolerances, each with its reason:
 
@@ -23,11 +23,8 @@ import numpy as np
 import pytest
 
 import maxload
-from maxload.direct.nlp import (
-    DirectResult,
-    DirectTranscription,
-    max_payload_direct,
-)
+from maxload.direct.solve import DirectResult, max_payload_direct
+from maxload.direct.transcription import DirectTranscription
 from maxload.errors import InvalidValueError
 from maxload.verification import BOUND_TOLERANCE, verify_direct
 
@@ -137,7 +134,7 @@ def _reference_hessian(prob: DirectTranscription, w: np.ndarray, lam: np.ndarray
         Hj = np.zeros((3 * m, 3 * m))
         for k in range(m):
             for col, x, idx in ((k, q, robot.arm_q[k]), (m + k, v, robot.arm_v[k])):
-                step = 1e-7 * max(1.0, abs(x[idx]))  # maxload.direct.nlp.FD_STEP
+                step = 1e-7 * max(1.0, abs(x[idx]))  # maxload.direct.transcription.FD_STEP
                 xp = x.copy()
                 xp[idx] += step
                 args = (xp, v, a) if col < m else (q, xp, a)
