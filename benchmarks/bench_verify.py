@@ -1,4 +1,4 @@
-"""Benchmark of the open-loop verification (issue 5): the fast ``verify`` against the old one.
+"""Benchmark of the open-loop verification: the fast ``verify`` against the old one.
 
 Usage::
 
@@ -138,7 +138,7 @@ def _old_solution_control(task, result: TPBVPResult, t: np.ndarray) -> np.ndarra
 
 
 def old_verify(result: TPBVPResult, task, grid_points: int = 2001) -> Verification:
-    """``maxload.verification.verify`` before issue 5."""
+    """``maxload.verification.verify`` before its fast right-hand side."""
     tf = result.final_time
     problem = build_problem(task, result.payload, final_time=tf)
     dyn = problem.dynamics

@@ -26,6 +26,7 @@ import maxload
 from maxload.direct.solve import DirectResult, max_payload_direct
 from maxload.direct.transcription import DirectTranscription
 from maxload.errors import InvalidValueError
+from maxload.trajectory import Trajectory
 from maxload.verification import BOUND_TOLERANCE, verify_direct
 
 # single link: uniform rod m = 1 kg, L = 1 m, I_joint = 1/3 kg m², |u| ≤ 10 N m, quarter turn in 1 s
@@ -295,3 +296,28 @@ def test_result_interpolants(single: maxload.Task) -> None:
     assert res.summary()["points"] == 41
     assert set(res.multipliers) == {"collocation", "torque", "base", "x"}
     assert res.multipliers["collocation"].shape == (4, 20)
+
+
+#: Longest admissible repr of a result [characters].
+REPR_LENGTH = 500
+
+
+def test_result_is_a_trajectory_with_a_short_repr(single: maxload.Task) -> None:
+    res = max_payload_direct(single, 21)
+    assert isinstance(res, Trajectory) and res.kind == "direct"
+    assert res.duration == res.final_time == res.t[-1]
+    np.testing.assert_array_equal(res(res.t), res.state(res.t))
+    text = repr(res)
+    assert len(text) < REPR_LENGTH, text
+    assert text.startswith("DirectResult(success=True, status=0, payload=")
+    assert "method='trapezoidal'" in text and "q=(1, 21)" in text
+
+
+def test_former_module_reexports_the_split_one() -> None:
+    import maxload.direct.nlp as nlp
+    import maxload.direct.solve as solve
+    import maxload.direct.transcription as transcription
+
+    assert nlp.DirectResult is solve.DirectResult
+    assert nlp.max_payload_direct is solve.max_payload_direct
+    assert nlp.DirectTranscription is transcription.DirectTranscription

@@ -7,8 +7,16 @@ import pytest
 
 import maxload
 import maxload.indirect.mesh as mesh
-from maxload.indirect.bvp import TPBVPResult, diverging, initial_guess, solve_tpbvp
+import maxload.trajectory
+from maxload.indirect.bvp import (
+    TPBVPResult,
+    diverging,
+    initial_guess,
+    solution_control,
+    solve_tpbvp,
+)
 from maxload.indirect.pmp import build_problem
+from maxload.indirect.status import MESSAGES, TPBVPStatus
 
 
 @pytest.fixture(scope="module")
@@ -204,3 +212,37 @@ def test_split_mesh() -> None:
     x = np.array([0.0, 1.0, 3.0, 4.0])
     np.testing.assert_allclose(mesh._split(x, np.array([1]), 4), [0, 1, 1.5, 2, 2.5, 3, 4])
     np.testing.assert_allclose(mesh._split(x, np.array([0, 2]), 2), [0, 0.5, 1, 3, 3.5, 4])
+
+
+#: Longest admissible repr of a result [characters].
+REPR_LENGTH = 500
+
+
+def test_result_is_a_trajectory(case1, case1_10kg) -> None:
+    """TPBVPResult keeps Trajectory's contract: state [q, v], torque (Eq. 32), duration."""
+    r = case1_10kg
+    assert isinstance(r, maxload.trajectory.Trajectory) and r.kind == "indirect"
+    assert r.duration == r.final_time == r.t[-1]
+    np.testing.assert_allclose(r.state(r.t), np.vstack([r.q, r.v]), atol=1e-12)
+    np.testing.assert_array_equal(r(r.t[3]), r.state(r.t[3]))
+    assert r.state(0.5).shape == (4,)
+    np.testing.assert_allclose(r.torque(r.t), r.u, rtol=1e-12, atol=1e-9)
+    assert r.torque(0.5).shape == (2,)
+    np.testing.assert_array_equal(r.torque(r.t), solution_control(case1, r, r.t))
+
+
+def test_status_is_an_enum_with_its_message(case1, case1_10kg) -> None:
+    assert case1_10kg.status is TPBVPStatus.CONVERGED and case1_10kg.status == 0
+    assert case1_10kg.message == TPBVPStatus.CONVERGED.message
+    assert case1_10kg.summary()["status"] == 0 and type(case1_10kg.summary()["status"]) is int
+    assert [int(s) for s in TPBVPStatus] == list(range(7))
+    assert set(MESSAGES) == set(TPBVPStatus)
+    text = TPBVPStatus.DIVERGING.describe(before=1.0, after=20.0, nodes=56)
+    assert text == "Diverging: the largest relative residual grew from 1 to 20 on 56 nodes."
+
+
+def test_repr_is_short(case1_10kg) -> None:
+    text = repr(case1_10kg)
+    assert len(text) < REPR_LENGTH, text
+    assert text.startswith("TPBVPResult(success=True, status=CONVERGED(0), payload=10,")
+    assert f"t=({case1_10kg.nodes},)" in text and f"q=(2, {case1_10kg.nodes})" in text
