@@ -143,10 +143,13 @@ def open_loop_control(task, problem: PMPProblem, result: TPBVPResult) -> Callabl
     ``u = clip(−R⁻¹ M_nr,nr⁻¹(q_r(t), q(t)) p₂(t), U⁻(v(t)), U⁺(v(t)))`` with q, v, p₂
     from ``result.raw.sol(t)`` (a function of time only) and q_r(t) from ``base``, the
     base motion at t (computed once per right-hand-side call and shared with the
-    dynamics).  The same numbers as :meth:`PMPProblem.control` (the one control law)
-    to rounding, clipped torques included (``tests/test_verification.py`` holds them
-    to 1e-14): the diagonal −R⁻¹ is a product with its diagonal, M⁻¹ p₂ a direct
-    LAPACK solve instead of an inverse.
+    dynamics).  The numbers of :meth:`PMPProblem.control` (the one control law): bit for
+    bit where the torque is clipped, to rounding (≤ 1e-13 of the stall torque; measured
+    1.5e-14) where it is free (``tests/test_verification.py`` holds them to that).  The
+    difference: the law forms M⁻¹ explicitly, this solves M z = p₂ by a direct LAPACK
+    call (as the textbook simulation does; calling the law here moves a replay's final
+    state by ~5e-6 through the step-size control at the torque switches), and the
+    diagonal −R⁻¹ is a product with its diagonal.
 
     Parameters
     ----------

@@ -54,6 +54,11 @@ FD_STEP = 1e-7
 #: final times being the same, it only skips a re-timing that would change nothing but
 #: rounding (a few ulps), and the recorded searches depend on it bit for bit.
 RETIME_THRESHOLD = 1e-15
+#: A weight matrix is symmetric when it equals its transpose to this relative tolerance [1].
+SYMMETRY_RTOL = 1e-12
+#: A weight is positive semidefinite when its smallest eigenvalue is above −this × the
+#: largest magnitude (at least 1) [1]: rounding of a singular matrix's zero eigenvalues.
+SEMIDEFINITE_TOLERANCE = 1e-14
 
 
 def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive: bool):
@@ -66,12 +71,12 @@ def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive
         arr = np.diag(arr)
     if arr.shape != (m, m) or not np.all(np.isfinite(arr)):
         raise InvalidValueError(name, w, f"a finite ({m}, {m}) matrix")
-    if not np.allclose(arr, arr.T, rtol=1e-12, atol=0):
+    if not np.allclose(arr, arr.T, rtol=SYMMETRY_RTOL, atol=0):
         raise InvalidValueError(name, w, "a symmetric matrix")
     eig = np.linalg.eigvalsh(arr)
     if positive and eig.min() <= 0:
         raise InvalidValueError(name, w, "a positive definite matrix")
-    if not positive and eig.min() < -1e-14 * max(1.0, abs(eig).max()):
+    if not positive and eig.min() < -SEMIDEFINITE_TOLERANCE * max(1.0, abs(eig).max()):
         raise InvalidValueError(name, w, "a positive semidefinite matrix")
     return arr
 
