@@ -98,7 +98,7 @@ def _old_f(dyn, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
 def _old_rhs(task, problem, result: TPBVPResult):
     dyn = problem.dynamics
     m = problem.m
-    robot = task.robot
+    robot = problem.dynamics.robot  # the robot at the result's payload (task.robot carries none)
     model, data = robot.model, robot.data
     sol_y = result.raw.sol
     q_full = np.zeros(robot.nq)
