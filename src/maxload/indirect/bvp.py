@@ -3,7 +3,7 @@
 ``scipy.integrate.solve_bvp`` (4th-order collocation with residual-controlled
 mesh refinement; the counterpart of MATLAB's ``bvp4c`` the paper used) solves
 the state–costate ODE of :mod:`maxload.indirect.pmp` with its vectorised right-hand
-side and semi-analytic Jacobian.
+side and semi-analytic Jacobian, one mesh at a time (:mod:`maxload.indirect.mesh`).
 
 Tolerance: ``tol`` bounds the relative collocation residual of solve_bvp
 (default :data:`BVP_TOLERANCE` = 1e-3, the default of solve_bvp and of
@@ -468,6 +468,7 @@ def solve_tpbvp(
         strategy=strategy,
     )
     out = package_result(task, problem, res, attempts, payload, time.perf_counter() - t_start)
+    problem.forget()  # the result keeps the problem for torque(), not its last evaluations
     log.info(
         "TPBVP m_p = %.4g kg, %s: %s (%d nodes, %d attempts, %.3f s)",
         payload,
