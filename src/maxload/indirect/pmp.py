@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from maxload._checks import diagonal_matrix_required
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
 from maxload.model.actuators import DCMotorBounds
@@ -48,6 +49,16 @@ if TYPE_CHECKING:
 
 #: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
 FD_STEP = 1e-7
+#: :func:`build_problem` re-times the base motion when t_f differs from its duration by
+#: more than this [s].  Not :data:`maxload.trajectory.TIME_MATCH`: this is no test of two
+#: final times being the same, it only skips a re-timing that would change nothing but
+#: rounding (a few ulps), and the recorded searches depend on it bit for bit.
+RETIME_THRESHOLD = 1e-15
+#: A weight matrix is symmetric when it equals its transpose to this relative tolerance [1].
+SYMMETRY_RTOL = 1e-12
+#: A weight is positive semidefinite when its smallest eigenvalue is above −this × the
+#: largest magnitude (at least 1) [1]: rounding of a singular matrix's zero eigenvalues.
+SEMIDEFINITE_TOLERANCE = 1e-14
 
 
 def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive: bool):
@@ -60,12 +71,12 @@ def _weight(name: str, w: Sequence[float] | np.ndarray | float, m: int, positive
         arr = np.diag(arr)
     if arr.shape != (m, m) or not np.all(np.isfinite(arr)):
         raise InvalidValueError(name, w, f"a finite ({m}, {m}) matrix")
-    if not np.allclose(arr, arr.T, rtol=1e-12, atol=0):
+    if not np.allclose(arr, arr.T, rtol=SYMMETRY_RTOL, atol=0):
         raise InvalidValueError(name, w, "a symmetric matrix")
     eig = np.linalg.eigvalsh(arr)
     if positive and eig.min() <= 0:
         raise InvalidValueError(name, w, "a positive definite matrix")
-    if not positive and eig.min() < -1e-14 * max(1.0, abs(eig).max()):
+    if not positive and eig.min() < -SEMIDEFINITE_TOLERANCE * max(1.0, abs(eig).max()):
         raise InvalidValueError(name, w, "a positive semidefinite matrix")
     return arr
 
@@ -125,12 +136,8 @@ class PMPProblem:
         self.W1 = _weight("W1", W1, m, positive=False)
         self.W2 = _weight("W2", W2, m, positive=False)
         self.R = _weight("R", R, m, positive=True)
-        if bounds is not None and np.any(self.R != np.diag(np.diag(self.R))):
-            # Eq. 32 clips each torque on its own; that is the minimiser of H over the box
-            # of bounds only when R is diagonal.
-            raise InvalidValueError(
-                "R", self.R.tolist(), "a diagonal matrix when torques are bounded"
-            )
+        if bounds is not None:
+            diagonal_matrix_required("R", self.R)  # Eq. 32 clips each torque on its own
         self.scale = float(np.mean(np.diag(self.R)))
         self._W1 = self.W1 / self.scale
         self._W2 = self.W2 / self.scale
@@ -361,7 +368,7 @@ def build_problem(
     """
     motion = task.base_motion
     tf = task.final_time if final_time is None else float(final_time)
-    if abs(tf - motion.duration) > 1e-15:
+    if abs(tf - motion.duration) > RETIME_THRESHOLD:
         motion = motion.with_duration(tf)
     if task.dynamics is None:
         dynamics = ReducedDynamics(task.robot, motion, payload=payload)
