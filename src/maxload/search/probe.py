@@ -1,0 +1,252 @@
+"""One probe of a search: solve, verify, check the base drive, retry, prove.
+
+A probe is *feasible* when the TPBVP converges (solve_bvp success and Eq. 33
+≤ ε), the solution passes :func:`maxload.verification.verify`, and every actuator
+that is not a control of the TPBVP (the base drive) stays within its DC-motor
+bound along the motion (outcomes: :data:`~maxload.search.outcomes.OUTCOME_MEANINGS`).
+
+Retry policy
+------------
+A solver failure is not proof that a payload is infeasible.  Before a failed
+probe counts as failed, and unless it is proved infeasible
+(:func:`~maxload.search.proofs.infeasibility_proof`), it is retried with
+:data:`RETRY_STRATEGIES` (see :func:`maxload.indirect.bvp.solve_problem`): a
+smoothed saturation whose sharpness is raised back to the exact clip; a finer
+initial mesh with more nodes; continuation in R from 10⁴ R down; and a guess
+built from the direct solution at that payload
+(:func:`maxload.direct.warm_start.guess_from_direct`).  A verification failure
+(the solution converged) is retried on a finer mesh from its own solution:
+solve_bvp's residual control is relative (to 1 + |f|), so with strong motors
+(large accelerations) it accepts velocity errors that the replay's check of the
+speed-dependent bounds along the simulated motion rejects; a mesh finer than
+the residual control asks for removes them.  Every attempt is logged in
+:attr:`~maxload.search.outcomes.Probe.attempts`.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+
+from maxload.errors import InvalidValueError
+from maxload.indirect.bvp import STRATEGIES, TPBVPResult, solve_tpbvp
+from maxload.search.outcomes import (
+    BASE_OVER,
+    FEASIBLE,
+    INFEASIBLE,
+    NOT_CONVERGED,
+    UNPROVEN,
+    VERIFICATION_FAILED,
+    Outcome,
+    Probe,
+)
+from maxload.search.proofs import DirectLimit, base_bound_ratio, infeasibility_proof
+from maxload.task import Task
+from maxload.verification import Verification, verify
+
+log = logging.getLogger(__name__)
+
+#: Relative tolerance on the base drive's bound [1].
+BASE_BOUND_TOLERANCE = 1e-6
+#: Strategies a failed warm start is retried with, in this order (see maxload.indirect.bvp).
+RETRY_STRATEGIES = ("smoothed saturation", "fine mesh", "R continuation", "direct guess")
+#: The first attempts a probe can make (``first`` of :func:`evaluate_probe`).
+FIRST_ATTEMPTS = ("warm start", "direct guess")
+#: Status of an attempt that was not solved (the direct method had no guess).
+SKIPPED = "skipped"
+
+
+def _check(
+    task: Task, payload: float, sol: TPBVPResult, final_time: float | None
+) -> tuple[Outcome, str, Verification | None, float | None]:
+    """Outcome, message, verification and base-bound ratio of one TPBVP solution."""
+    if not sol.success:
+        return NOT_CONVERGED, sol.message, None, None
+    t_task = task if final_time is None else task.with_final_time(final_time)
+    ver = verify(sol, t_task)
+    ratio = base_bound_ratio(task, sol)
+    if not ver.passed:
+        return VERIFICATION_FAILED, ver.message, ver, ratio
+    if ratio is not None and ratio > 1.0 + BASE_BOUND_TOLERANCE:
+        return (
+            BASE_OVER,
+            f"base force exceeds its bound by {100 * (ratio - 1):.3g} % of stall",
+            ver,
+            ratio,
+        )
+    return FEASIBLE, ver.message, ver, ratio
+
+
+def retry_order(
+    retries: Sequence[str], outcome: Outcome, *, direct_first: bool, direct_tried: bool
+) -> list[str]:
+    """The retry strategies for a first attempt that ended with ``outcome``, in order.
+
+    ``"not converged"``: all of ``retries`` (``"direct guess"`` first with
+    ``direct_first``); ``"verification failed"``: ``"fine mesh"`` only;
+    ``"base drive over its bound"``: ``"direct guess"`` only.  ``"direct guess"``
+    is left out when the first attempt was already that (``direct_tried``).
+    """
+    order = [r for r in retries if not (direct_tried and r == "direct guess")]
+    if direct_first and "direct guess" in order:
+        order.remove("direct guess")
+        order.insert(0, "direct guess")
+    if outcome == VERIFICATION_FAILED:
+        return [r for r in order if r == "fine mesh"]
+    if outcome == BASE_OVER:
+        return ["direct guess"] if "direct guess" in order else []
+    return order
+
+
+def evaluate_probe(
+    task: Task,
+    payload: float,
+    guess: TPBVPResult | None,
+    final_time: float | None = None,
+    *,
+    retries: Sequence[str] = (),
+    direct: DirectLimit | None = None,
+    direct_first: bool = False,
+    prove: bool | None = None,
+    first: str = "warm start",
+) -> tuple[Probe, TPBVPResult, Verification | None]:
+    """Solve, verify and check the base drive at one payload (the feasibility test).
+
+    Parameters
+    ----------
+    task
+    payload : float [kg]
+    guess
+        Warm start (None: a cold start with R-continuation).
+    final_time : float or None [s]
+        Another t_f (minimum-time search).
+    retries
+        Strategies of :data:`maxload.indirect.bvp.STRATEGIES` to retry a failure with, in
+        order (empty: the plain Fig. 1 test, one solve); see :func:`retry_order`
+        for which of them a failure gets.  Before retrying, the probe is checked
+        for a proof of infeasibility (:func:`~maxload.search.proofs.infeasibility_proof`).
+    direct
+        The direct method of the task (proofs and ``"direct guess"``); None: no
+        direct proofs and no ``"direct guess"``.
+    direct_first
+        Try ``"direct guess"`` first among the retries, and also after a
+        ``"base drive over its bound"`` (certification's resumed search).
+    prove
+        Look for a proof of infeasibility after a failure (default: when there are
+        ``retries``); a proved probe is ``"infeasible"`` and not retried.
+    first
+        The first attempt: ``"warm start"`` (from ``guess``; a cold start when it
+        is None) or ``"direct guess"`` (from ``direct.at(payload)``, the
+        direct-bracketing search; falls back to the warm start when the direct
+        method has no solution there).
+
+    Returns
+    -------
+    probe, solution, verification
+        The solution is the first feasible one, else the last converged one, else
+        the first attempt's.
+    """
+    for r in retries:
+        if r not in STRATEGIES:
+            raise InvalidValueError("retries", r, f"strategies from {list(STRATEGIES)}")
+    t0 = time.perf_counter()
+    robust = bool(retries)
+    prove = robust if prove is None else prove
+    attempts: list[dict] = []
+
+    def run(
+        strategy: str, g
+    ) -> tuple[TPBVPResult, Outcome, str, Verification | None, float | None]:
+        ta = time.perf_counter()
+        # Fig. 1: a warm-started probe that fails counts as a failure (no R-continuation);
+        # the cold first probe uses the continuation to get started.
+        sol = solve_tpbvp(
+            task,
+            payload,
+            guess=g,
+            final_time=final_time,
+            continuation=g is None,
+            strategy=strategy,
+        )
+        outcome, msg, ver, ratio = _check(task, payload, sol, final_time)
+        attempts.append(
+            {
+                "strategy": strategy if g is not None or strategy != "warm start" else "cold start",
+                "status": outcome,
+                "nodes": int(sol.nodes),
+                "time": time.perf_counter() - ta,
+                "solve_bvp_calls": len(sol.attempts),
+                "message": msg,
+            }
+        )
+        return sol, outcome, msg, ver, ratio
+
+    if first not in FIRST_ATTEMPTS:
+        raise InvalidValueError("first", first, " or ".join(f'"{f}"' for f in FIRST_ATTEMPTS))
+    at = direct.at(payload) if first == "direct guess" and direct is not None else None
+    if at is not None:
+        sol, outcome, msg, ver, ratio = run("direct guess", at)
+    else:
+        sol, outcome, msg, ver, ratio = run("warm start", guess)
+    proof = ""
+    if prove and outcome in UNPROVEN:
+        proof = infeasibility_proof(task, payload, direct, guess)
+    if proof:
+        outcome, msg = INFEASIBLE, proof
+    elif robust and (outcome in UNPROVEN or (outcome == BASE_OVER and direct_first)):
+        tried = at is not None
+        order = retry_order(retries, outcome, direct_first=direct_first, direct_tried=tried)
+        for strategy in order:
+            # a verification failure converged: refine its own solution, not the warm start
+            g = sol if outcome == VERIFICATION_FAILED and sol.success else guess
+            if strategy == "direct guess":
+                if direct is None or final_time is not None:
+                    continue
+                ta = time.perf_counter()
+                g = direct.at(payload)
+                if g is None:
+                    attempts.append(
+                        {
+                            "strategy": strategy,
+                            "status": SKIPPED,
+                            "nodes": 0,
+                            "time": time.perf_counter() - ta,
+                            "solve_bvp_calls": 0,
+                            "message": "the direct method found no solution at this payload",
+                        }
+                    )
+                    continue
+            res = run(strategy, g)
+            if res[1] in (FEASIBLE, BASE_OVER):
+                # converged and verified: feasible, or a motion the base drive cannot follow
+                sol, outcome, msg, ver, ratio = res
+                break
+            if res[0].success and not sol.success:
+                sol, outcome, msg, ver, ratio = res  # keep a converged one
+    if robust and len(attempts) > 1:
+        log.info(
+            "probe m_p = %.4g kg: %s after %d retries (%s)",
+            payload,
+            outcome,
+            len(attempts) - 1,
+            ", ".join(f"{a['strategy']}: {a['status']}" for a in attempts[1:]),
+        )
+    probe = Probe(
+        value=float(final_time if final_time is not None and payload is None else payload),
+        feasible=outcome == FEASIBLE,
+        outcome=outcome,
+        final_error=sol.final_error,
+        nodes=sol.nodes,
+        iterations=sol.iterations,
+        time=time.perf_counter() - t0,
+        verification=None if ver is None else ver.to_dict(),
+        base_bound_ratio=ratio,
+        message=msg,
+        warm_start=None
+        if guess is None
+        else float(guess.payload if final_time is None else guess.final_time),
+        attempts=attempts,
+        proof=proof,
+    )
+    return probe, sol, ver

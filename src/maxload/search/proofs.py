@@ -1,0 +1,321 @@
+"""Proofs of infeasibility and the diagnosis of an infeasible task.
+
+Two proofs make a failed probe ``"infeasible"`` (not just a solver failure):
+an actuator cannot hold a boundary configuration at rest
+(:func:`static_shortfalls`), or the payload exceeds the direct method's maximum
+(:class:`DirectLimit`: the NLP of :mod:`maxload.direct.nlp` with every bound,
+base drive included, extrapolated to a fine mesh, plus
+:data:`DIRECT_PROOF_MARGIN`).  The NLP is solved by a local method, so the
+second proof is as strong as its optimum is global; it is the best evidence the
+package has.  :func:`diagnose` says which actuator runs out when even m_p,min is
+infeasible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from maxload.direct import DEFAULT_NODES
+from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
+from maxload.search.outcomes import Diagnosis
+from maxload.task import Task
+from maxload.trajectory import same_time
+
+if TYPE_CHECKING:
+    from maxload.direct.nlp import DirectResult
+
+log = logging.getLogger(__name__)
+
+#: Mesh nodes of the direct method used for proofs, guesses and certification [1]
+#: (the direct method's own default; this name is kept for code that imports it).
+DIRECT_NODES = DEFAULT_NODES
+#: A payload is proved infeasible when it exceeds the direct maximum (extrapolated to a
+#: fine mesh) by more than this fraction [1].
+DIRECT_PROOF_MARGIN = 2e-3
+#: Fewest nodes of the coarse direct solve of the Richardson estimate [1].
+COARSE_NODES_MIN = 3
+#: Order of convergence of the trapezoidal payload in the mesh size: the Richardson
+#: estimate adds (m_N − m_{N/2}) / (2^ORDER − 1) [1].
+TRAPEZOID_ORDER = 2
+
+
+def base_bound_ratio(task: Task, sol: TPBVPResult) -> float | None:
+    """Largest ratio of the base force to the bound it must stay within (>1: violated) [1].
+
+    None when the task has no base drive or the solution carries no base bounds.
+    """
+    if task.base_actuators is None or sol.base_upper is None:
+        return None
+    f = sol.base_force
+    up, lo = sol.base_upper, sol.base_lower
+    # the drive can supply between lo and up; ratio of excess relative to the stall force
+    k1 = task.base_actuators.k1[:, None]
+    excess = np.maximum(f - up, lo - f)
+    return float(1.0 + np.max(excess / k1))
+
+
+class DirectLimit:
+    """The direct method's maximum payload of a task, solved on demand.
+
+    Used by the robust search for proofs of infeasibility, for guesses at a
+    payload, and by ``certify``.  The NLP (:func:`maxload.direct.nlp.max_payload_direct`,
+    ``nodes`` trapezoidal nodes) is solved from its cold quintic guess and from
+    the best TPBVP solution so far (the NLP is not convex: from different
+    starts IPOPT can find different local maxima; the largest is kept).  A
+    second solve on half the nodes gives a Richardson estimate of the limit of
+    the continuous problem (the trapezoidal payload converges at second order).
+
+    Parameters
+    ----------
+    task
+        The task.
+    nodes
+        Mesh nodes of the NLP [1].
+
+    Attributes
+    ----------
+    result : DirectResult or None
+        The best converged direct solution.
+    estimate : float [kg]
+        ``m_N + max(0, (m_N − m_{N/2}) / 3)`` from the best solution (nan before any).
+    solves : list of dict
+        Every NLP solve: ``kind``, ``nodes``, ``payload`` [kg], ``success``, ``time`` [s].
+    """
+
+    def __init__(self, task: Task, nodes: int = DEFAULT_NODES) -> None:
+        self.task = task
+        self.nodes = int(nodes)
+        self.result: DirectResult | None = None
+        self.estimate = math.nan
+        self.solves: list[dict] = []
+        self._cold_done = False
+        self._warm_from = -math.inf
+
+    def __repr__(self) -> str:
+        return (
+            f"DirectLimit(task={self.task.name!r}, nodes={self.nodes}, payload={self.payload}, "
+            f"solves={len(self.solves)})"
+        )
+
+    @property
+    def time(self) -> float:
+        """Wall time of all NLP solves [s]."""
+        return float(sum(x["time"] for x in self.solves))
+
+    @property
+    def payload(self) -> float | None:
+        """The best direct maximum [kg] (None before a converged solve)."""
+        return None if self.result is None else float(self.result.payload)
+
+    def _solve(self, kind: str, task: Task, nodes: int, warm) -> DirectResult:
+        from maxload.direct.nlp import max_payload_direct
+
+        t0 = time.perf_counter()
+        res = max_payload_direct(task, nodes, warm_start=warm)
+        self.solves.append(
+            {
+                "kind": kind,
+                "nodes": nodes,
+                "payload": float(res.payload),
+                "success": bool(res.success),
+                "time": time.perf_counter() - t0,
+            }
+        )
+        log.info("direct (%s, %d nodes): %.5g kg, %s", kind, nodes, res.payload, res.message)
+        return res
+
+    def _consider(self, res: DirectResult) -> None:
+        if not res.success or (self.result is not None and res.payload <= self.result.payload):
+            return
+        self.result = res
+        coarse = self._solve("coarse", self.task, max(COARSE_NODES_MIN, self.nodes // 2), res)
+        est = res.payload
+        if coarse.success:
+            est += max(0.0, (res.payload - coarse.payload) / (2**TRAPEZOID_ORDER - 1))
+        self.estimate = float(est)
+
+    def update(self, warm: TPBVPResult | None = None) -> DirectResult | None:
+        """Solve cold (once) and from ``warm`` (when it carries more than any start so far).
+
+        A warm start is tried when none was yet, or when the TPBVP solution carries
+        more than the direct maximum found (the NLP then sat in a poorer local maximum).
+        """
+        if not self._cold_done:
+            self._cold_done = True
+            self._consider(self._solve("cold", self.task, self.nodes, None))
+        if warm is not None and warm.success and same_time(warm.final_time, self.task.final_time):
+            below = self.result is None or warm.payload > self.result.payload
+            if warm.payload > self._warm_from and (below or self._warm_from == -math.inf):
+                self._warm_from = warm.payload
+                self._consider(self._solve("warm", self.task, self.nodes, warm))
+        return self.result
+
+    @property
+    def bound(self) -> float:
+        """Payloads above this are proved infeasible [kg] (inf before a converged solve)."""
+        if self.result is None:
+            return math.inf
+        return self.estimate * (1.0 + DIRECT_PROOF_MARGIN)
+
+    def at(self, payload: float) -> DirectResult | None:
+        """A direct solution carrying ``payload`` [kg] (or as much as the NLP can, if less).
+
+        The same NLP with ``m_p ≤ payload``, warm-started from the best solution:
+        the maximum sits on that bound when the payload is feasible, and the
+        motion is then a feasible one at that payload (the NLP has no other
+        objective).
+        """
+        if self.update() is None:
+            return None
+        capped = dataclasses.replace(
+            self.task, search=dataclasses.replace(self.task.search, payload_max=float(payload))
+        )
+        res = self._solve("at payload", capped, self.nodes, self.result)
+        return res if res.success else None
+
+
+def static_shortfalls(task: Task, payload: float) -> list[dict]:
+    """Actuators that cannot hold a boundary configuration at rest (gravity vs stall torque).
+
+    Parameters
+    ----------
+    task
+    payload : float [kg]
+
+    Returns
+    -------
+    list of dict
+        One per shortfall: ``joint``, ``time`` [s], ``configuration``
+        ("initial"/"final"), ``needed`` and ``available`` [N·m or N], ``payload``
+        [kg], ``source`` ("static").
+    """
+    robot = task.robot.at_payload(payload)
+    m = robot.n_arm
+    out: list[dict] = []
+    groups = [(robot.arm_joints, robot.arm_v, task.actuators)]
+    if task.base_actuators is not None:
+        groups.append((robot.base_joints, robot.base_v, task.base_actuators))
+    for label, t, x in (("initial", 0.0, task.x0), ("final", task.final_time, task.xf)):
+        q = np.zeros(robot.nq)
+        q[robot.base_q] = task.base_motion(t)[0]
+        q[robot.arm_q] = x[:m]
+        g = robot.gravity(q)
+        for names, idx, bounds in groups:
+            for i, name in enumerate(names):
+                need = abs(g[idx[i]])
+                if need > bounds.k1[i]:
+                    out.append(
+                        {
+                            "joint": name,
+                            "time": float(t),
+                            "configuration": label,
+                            "needed": float(need),
+                            "available": float(bounds.k1[i]),
+                            "payload": float(payload),
+                            "source": "static",
+                        }
+                    )
+    return out
+
+
+def static_proof(shortfalls: list[dict]) -> str:
+    """The proof text of the first static shortfall ("" when there is none)."""
+    if not shortfalls:
+        return ""
+    s = shortfalls[0]
+    return (
+        f"static: {s['joint']} needs {s['needed']:.4g} but has {s['available']:.4g} to "
+        f"hold the {s['configuration']} configuration"
+    )
+
+
+def infeasibility_proof(
+    task: Task, payload: float, direct: DirectLimit | None, warm: TPBVPResult | None = None
+) -> str:
+    """Why ``payload`` [kg] is infeasible, or "" when that is not proved.
+
+    Proofs: an actuator cannot hold a boundary configuration at rest
+    (:func:`static_shortfalls`), or the payload exceeds :attr:`DirectLimit.bound`
+    (after :meth:`DirectLimit.update` from ``warm``).
+    """
+    proof = static_proof(static_shortfalls(task, payload))
+    if proof:
+        return proof
+    if direct is not None:
+        direct.update(warm)
+        if payload > direct.bound:
+            return (
+                f"direct method: the NLP's maximum is {direct.payload:.5g} kg "
+                f"(≈ {direct.estimate:.5g} kg on a fine mesh) < {payload:.5g} kg"
+            )
+    return ""
+
+
+def diagnose(
+    task: Task, payload: float | None = None, *, shortfalls: list[dict] | None = None
+) -> Diagnosis:
+    """Which actuator cannot do the task at ``payload`` (default m_p,min), when, by how much.
+
+    Two checks: (1) static: the torque to hold each boundary configuration at
+    rest (gravity) against the stall torques, for the arm and the base drive,
+    at the payload and with no payload; (2) dynamic, when the static check
+    passes: the TPBVP without torque bounds, along whose motion the needed
+    torque is compared with the speed-dependent bounds.
+
+    Parameters
+    ----------
+    task
+    payload : float or None [kg]
+    shortfalls
+        ``static_shortfalls(task, payload)`` when the caller has it already (the
+        search checks m_p,min once); computed here when None.
+    """
+    mp = task.search.payload_min if payload is None else payload
+    robot = task.robot
+    shortfalls = static_shortfalls(task, mp) if shortfalls is None else list(shortfalls)
+    empty = static_shortfalls(task, 0.0) if mp > 0 else []
+    static_ok = not shortfalls
+    if static_ok:
+        free = solve_tpbvp(task, mp, bounds=False)
+        if free.success:
+            for i, name in enumerate(robot.arm_joints):
+                up = task.actuators.upper(free.v)[i]
+                lo = task.actuators.lower(free.v)[i]
+                excess = np.maximum(free.u[i] - up, lo - free.u[i])
+                k = int(np.argmax(excess))
+                if excess[k] > 0:
+                    avail = up[k] if free.u[i, k] > 0 else lo[k]
+                    shortfalls.append(
+                        {
+                            "joint": name,
+                            "time": float(free.t[k]),
+                            "configuration": "motion",
+                            "needed": float(free.u[i, k]),
+                            "available": float(avail),
+                            "payload": float(mp),
+                            "source": "dynamic (unbounded optimum)",
+                        }
+                    )
+
+    def fmt(s: dict) -> str:
+        return (
+            f"{s['joint']} needs {s['needed']:.4g} but has {s['available']:.4g} "
+            f"at t = {s['time']:.3g} s ({s['configuration']}, {s['source']})"
+        )
+
+    if shortfalls:
+        msg = f"infeasible at m_p = {mp:g} kg: " + "; ".join(fmt(s) for s in shortfalls)
+        if empty:
+            msg += "; even with no payload: " + "; ".join(fmt(s) for s in empty)
+    else:
+        msg = (
+            f"no actuator runs out on the unbounded optimum at m_p = {mp:g} kg; the bounded "
+            "TPBVP did not converge"
+        )
+    return Diagnosis(static_ok, shortfalls + empty, msg)
