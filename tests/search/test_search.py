@@ -33,7 +33,7 @@ def single():
 def test_single_link_max_payload_matches_closed_form(single) -> None:
     tf = single.final_time
     closed = (U_MAX * tf**2 / (4 * DTHETA) - I_LINK) / LENGTH**2
-    res = max_payload(single)
+    res = max_payload(single, certify=False)
     assert res.success
     assert res.payload == pytest.approx(closed, rel=0.01)
     # a bang-bang optimum is the limit: the found payload cannot exceed it (beyond tolerance)
@@ -59,7 +59,7 @@ def case1():
 
 @pytest.fixture(scope="module")
 def case1_result(case1):
-    return max_payload(case1)
+    return max_payload(case1, certify=False)
 
 
 def test_case1_maximum_is_feasible_and_2e_above_is_not(case1, case1_result) -> None:
@@ -89,7 +89,7 @@ def test_case1_history_follows_fig1(case1, case1_result) -> None:
 @pytest.mark.parametrize("name", ["puma-track", "puma-track-w005"])
 def test_case2_end_to_end_limited_by_the_base_drive(name) -> None:
     task = maxload.load_task(name)
-    res = max_payload(task)
+    res = max_payload(task, certify=False)
     assert res.success and res.verification.passed
     # above the bracket the base drive is what runs out (the paper's Fig. 12(d) reading)
     above = [p for p in res.history if not p.feasible and p.value == res.bracket[1]]
@@ -100,7 +100,7 @@ def test_case2_end_to_end_limited_by_the_base_drive(name) -> None:
 
 def test_case2_gravity_is_infeasible_naming_joints_2_and_3() -> None:
     task = maxload.load_task("puma-track-gravity")
-    res = max_payload(task)
+    res = max_payload(task, certify=False)
     assert not res.success and res.status == 1
     assert np.isnan(res.payload)
     assert "joint2" in res.message and "joint3" in res.message
@@ -113,7 +113,7 @@ def test_case2_gravity_is_infeasible_naming_joints_2_and_3() -> None:
 
 def test_infeasible_min_payload_gets_a_dynamic_diagnosis(case1) -> None:
     """Case 1 at an absurd payload: no static shortfall (horizontal), but motors run out."""
-    res = max_payload(case1, payload_min=60.0, payload_max=80.0)
+    res = max_payload(case1, payload_min=60.0, payload_max=80.0, certify=False)
     assert not res.success
     assert res.diagnosis.feasible_static
     assert any(s["source"].startswith("dynamic") for s in res.diagnosis.shortfalls)
@@ -122,10 +122,12 @@ def test_infeasible_min_payload_gets_a_dynamic_diagnosis(case1) -> None:
 
 
 def test_history_replay_resumes_without_solving(single) -> None:
-    full = max_payload(single)
+    full = max_payload(single, certify=False)
     k = 4
     calls = []
-    resumed = max_payload(single, history=full.history[:k], callback=lambda p, b: calls.append(p))
+    resumed = max_payload(
+        single, history=full.history[:k], callback=lambda p, b: calls.append(p), certify=False
+    )
     assert resumed.payload == pytest.approx(full.payload)
     assert [p.value for p in resumed.history] == [p.value for p in full.history]
     assert len(calls) == len(full.history)

@@ -1,4 +1,4 @@
-"""Robust maximum-payload search (issue 7): retries, proofs, certification.
+"""Robust maximum-payload search: retries, proofs, certification.
 
 The plain Fig. 1 rule takes the first solver failure as the limit.  On
 ``wheeled-3link-strong`` (a three-link arm whose motors are strong relative to
@@ -11,7 +11,7 @@ certification must name the structural cause of the gap to the direct limit
 Tolerances, each with its reason:
 
 * the robust result within :data:`~maxload.search.payload.CERTIFY_GAP` (2 %) of the
-  direct limit: the issue's target (measured: 0.4 % at e = 0.25 kg);
+  direct limit: the robust search's target (measured: 0.4 % at e = 0.25 kg);
 * the plain result at least 10 % below the direct limit (measured: 19 %);
 * Case 1 and Case 2 robust results ≥ the plain ones minus 1e-9 kg (same
   probes up to the bracket).
@@ -66,7 +66,7 @@ def strong() -> maxload.Task:
 
 @pytest.fixture(scope="module")
 def strong_plain(strong: maxload.Task) -> maxload.PayloadResult:
-    return max_payload(strong, accuracy=E_STRONG, robust=False)
+    return max_payload(strong, accuracy=E_STRONG, robust=False, certify=False)
 
 
 @pytest.fixture(scope="module")
@@ -131,7 +131,7 @@ def test_strong_arm_is_certified(strong_robust: maxload.PayloadResult) -> None:
 # ------------------------------------------------------------- paper's cases
 def test_case1_does_not_drop() -> None:
     task = maxload.load_task("wheeled-2link")
-    res = max_payload(task)
+    res = max_payload(task, certify=False)
     assert res.success and res.payload >= PLAIN_CASE1 - 1e-9
     assert res.verification.passed
     # above the bracket the direct method proves infeasibility: no retries are spent there
@@ -270,10 +270,10 @@ def test_refined_guess_has_no_degenerate_intervals() -> None:
     np.testing.assert_allclose(yf[0], tf)
 
 
-# ------------------------------------------------------------- direct bracketing (issue 5)
+# ------------------------------------------------------------- direct bracketing
 def test_direct_bracketing_finds_the_fig1_bracket_of_case1(case1: maxload.Task) -> None:
     """Two probes instead of Fig. 1's twelve, the same bracket [23.875, 24.0) (plain rule)."""
-    res = max_payload(case1, bracketing="direct")
+    res = max_payload(case1, bracketing="direct", certify=False)
     assert res.success and res.bracket == (PLAIN_CASE1, PLAIN_CASE1 + 0.125)
     assert res.verification.passed and maxload.verify(res.solution, case1).passed
     first, above = res.history
@@ -289,7 +289,7 @@ def test_direct_bracketing_walks_down_on_case2() -> None:
     The search walks down Fig. 1's grid from the direct limit in doubling steps while the
     probes converge and fail the base-drive check, then bisects: the plain result again.
     """
-    res = max_payload(maxload.load_task("puma-track"), bracketing="direct")
+    res = max_payload(maxload.load_task("puma-track"), bracketing="direct", certify=False)
     assert res.success and res.payload == PLAIN_CASE2 and res.verification.passed
     first = res.history[0]
     assert first.outcome == BASE_OVER and first.value > 18.0
