@@ -78,7 +78,7 @@ def test_failure_from_the_best_is_not_confirmed() -> None:
 
 def test_proved_failures_end_the_search_without_confirmation() -> None:
     b = Fig1Bracket(START, JUMP, E, 50.0)
-    oracle, calls = oracle_for(b, lambda m: m <= LIMIT, failure=INFEASIBLE)
+    oracle, _ = oracle_for(b, lambda m: m <= LIMIT, failure=INFEASIBLE)
     b.run(oracle)
     assert values(b) == [2.0, 6.0, 10.0, 8.0, 7.0, 7.5, 7.25]
     assert b.bracket == (7.25, 7.5) and b.bracket_proved
