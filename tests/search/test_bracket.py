@@ -171,6 +171,17 @@ def test_grid_start_from_a_best_found_elsewhere() -> None:
     assert b.bracket == (7.25, 7.5)
 
 
+def test_grid_start_without_a_failure_above_stays_finite() -> None:
+    b = Fig1Bracket(START, JUMP, E, 9.0)
+    oracle, _ = oracle_for(b, lambda m: m <= LIMIT)
+    b.probe(oracle, 7.0)  # a feasible scout with nothing failed above it, below the ceiling
+    b.start_on_grid()
+    assert b.jump == 1.0  # doubled from 0.25 while twice it fits below the ceiling 9
+    b.run(oracle, from_start=False)
+    assert values(b) == [7.0, 8.0, 7.5, 7.25, 7.5]
+    assert b.bracket == (7.25, 7.5)
+
+
 @pytest.mark.parametrize(("limit", "start"), [(3.1, 2.0), (11.9, 2.0), (7.3, 0.5)])
 def test_bracket_is_narrower_than_2e_around_any_limit(limit: float, start: float) -> None:
     b = Fig1Bracket(start, JUMP, E, 50.0)

@@ -230,10 +230,11 @@ class Fig1Bracket:
         """Continue from a best found elsewhere (direct bracketing): bisect on Fig. 1's grid.
 
         The jump becomes the grid step (:func:`grid_step`), doubled while twice
-        it fits below the lowest failure; a best at the ceiling ends the search.
+        it fits below the lowest failure (or the ceiling, when no failure is above
+        the best: the jump stays finite); a best at the ceiling ends the search.
         """
         self.jump = grid_step(self.first_jump, self.accuracy)
-        while 2.0 * self.jump < self.failed - self.best:
+        while 2.0 * self.jump < min(self.failed, self.ceiling) - self.best:
             self.jump *= 2.0
         if self.best >= self.ceiling:
             self.at_ceiling = True
