@@ -9,15 +9,17 @@ above the best, the history — and steps it with small methods;
 :meth:`Fig1Bracket.run` drives it with a feasibility oracle.  The object knows
 nothing of solvers: the oracle evaluates a payload and returns its probe.
 
-Two refinements of the robust search, both off by default here:
+Two refinements of the printed rule:
 
-* confirmation: when the failure that bounds the bracket was warm-started
-  from a smaller payload than the final best, it is tried again
-  (``confirm=True`` to the oracle, which then retries) before it is accepted;
-  a failure warm-started from the best itself, or proved infeasible, is final;
-* regrowth (``regrow=True``): after a confirmation overturned a failure, the
-  jump doubles per feasible probe, up to the first jump, instead of crawling
-  up by 2e.
+* confirmation (always): when the failure that bounds the bracket was
+  warm-started from a smaller payload than the final best, it is tried again
+  (``confirm=True`` to the oracle; the robust search then retries) before it is
+  accepted; a failure warm-started from the best itself, or proved infeasible,
+  is final.  A confirmation that turns out feasible resumes the loop with the
+  jump 2e;
+* regrowth (``regrow=True``, the robust search): after a confirmation
+  overturned a failure, the jump doubles per feasible probe, up to the first
+  jump, instead of crawling up by 2e.
 """
 
 from __future__ import annotations
