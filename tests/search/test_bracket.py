@@ -63,7 +63,7 @@ def test_limit_is_bracketed_by_fig1s_rule() -> None:
     assert b.best <= LIMIT < b.failed and b.failed - b.best < 2 * E
     assert b.solution == "solution at 7.25"
     assert b.jump < E and not b.at_ceiling and not b.bracket_proved
-    assert b.next_trial() is None and b.done
+    assert b.done and b.next_trial() is None
 
 
 def test_failure_from_the_best_is_not_confirmed() -> None:

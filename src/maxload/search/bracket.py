@@ -179,15 +179,22 @@ class Fig1Bracket:
         without a probe.  None when the jump fell below the accuracy, or the
         ceiling was reached.
         """
+        trial, self.jump = self._peek()
+        return trial
+
+    def _peek(self) -> tuple[float | None, float]:
+        """The next trial and the jump it is made with, without changing the state."""
+        jump = self.jump
         if self.at_ceiling or self.best is None:
-            return None
-        while self.jump >= self.accuracy:
-            trial = round(min(self.best + self.jump, self.ceiling), GRID_DECIMALS)
-            if trial >= self.failed - VALUE_MATCH or trial <= self.best:
-                self.jump /= 2.0
+            return None, jump
+        failed = self.failed
+        while jump >= self.accuracy:
+            trial = round(min(self.best + jump, self.ceiling), GRID_DECIMALS)
+            if trial >= failed - VALUE_MATCH or trial <= self.best:
+                jump /= 2.0
                 continue
-            return trial
-        return None
+            return trial, jump
+        return None, jump
 
     def after_trial(self, trial: float, feasible: bool) -> None:
         """Fig. 1's step after the probe at ``trial`` [kg] (already recorded).
@@ -247,7 +254,7 @@ class Fig1Bracket:
 
         (Confirmation may still resume the loop: see :meth:`to_confirm`.)
         """
-        return self.next_trial() is None
+        return self._peek()[0] is None
 
     # ------------------------------------------------------------ driving
     def probe(self, oracle: Oracle, value: float, confirm: bool = False) -> bool:
