@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -131,6 +132,37 @@ def test_save_round_trip(tmp_path: Path) -> None:
     again = Robot.from_urdf(target, payload_frame="tool0", base_joints=("track",))
     q = random_q(r, 7)
     np.testing.assert_allclose(again.mass_matrix(q), r.mass_matrix(q), rtol=0, atol=SAME_TOL)
+
+
+def test_saved_file_mode_follows_the_umask_and_the_old_file(tmp_path: Path) -> None:
+    target = tmp_path / "ur5_track.urdf"
+    old_umask = os.umask(0o022)
+    try:
+        mount("ur5", base="track", save_to=target)
+    finally:
+        os.umask(old_umask)
+    assert target.stat().st_mode & 0o777 == 0o644
+    target.chmod(0o600)
+    mount("ur5", base="track", save_to=target)
+    assert target.stat().st_mode & 0o777 == 0o600  # a rewrite keeps the old file's mode
+
+
+def test_failed_save_is_one_robot_file_error_and_keeps_the_old_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    target = tmp_path / "ur5_track.urdf"
+    target.write_text("old urdf", encoding="utf-8")
+
+    def fail(src, dst):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "replace", fail)
+    with pytest.raises(RobotFileError, match="cannot write URDF") as err:
+        mount("ur5", base="track", save_to=target)
+    assert "\n" not in str(err.value) and "No space left on device" in str(err.value)
+    monkeypatch.undo()
+    assert target.read_text(encoding="utf-8") == "old urdf"
+    assert [p.name for p in tmp_path.iterdir()] == ["ur5_track.urdf"]
 
 
 @pytest.mark.parametrize("axis", [(0.0, 1.0, 0.0), (1.0, 1.0, 0.0)])
