@@ -96,10 +96,12 @@ def payload_result(solution: TPBVPResult) -> PayloadResult:
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory: pytest.TempPathFactory, payload_result: PayloadResult) -> Path:
+def exported(
+    tmp_path_factory: pytest.TempPathFactory, payload_result: PayloadResult, task: Task
+) -> Path:
     """The scene exported from a PayloadResult, playing once (it ends on the final pose)."""
     path = tmp_path_factory.mktemp("html") / "scene.html"
-    out = viz.export_html(payload_result, path, loop=False)
+    out = viz.export_html(payload_result, path, task, loop=False)
     assert out == path
     return path
 
@@ -167,11 +169,11 @@ def test_trajectory_configurations_shapes_and_boundary_conditions(
     np.testing.assert_allclose(Q[k, robot.arm_q], solution(times[k])[:m], atol=1e-12)
 
 
-def test_trajectory_configurations_accepts_payload_result_and_default_task(
-    solution: TPBVPResult, payload_result: PayloadResult
+def test_trajectory_configurations_accepts_payload_result(
+    task: Task, solution: TPBVPResult, payload_result: PayloadResult
 ) -> None:
-    t1, Q1 = viz.trajectory_configurations(solution, fps=20)
-    t2, Q2 = viz.trajectory_configurations(payload_result, fps=20)
+    t1, Q1 = viz.trajectory_configurations(solution, task, fps=20)
+    t2, Q2 = viz.trajectory_configurations(payload_result, task, fps=20)
     np.testing.assert_array_equal(t1, t2)
     np.testing.assert_array_equal(Q1, Q2)
 
@@ -195,26 +197,29 @@ def test_trajectory_configurations_retimes_the_base_motion(
 
 
 @pytest.mark.parametrize("fps", [0, -1, math.nan, math.inf, "fast"])
-def test_trajectory_configurations_rejects_bad_fps(solution: TPBVPResult, fps) -> None:
+def test_trajectory_configurations_rejects_bad_fps(task: Task, solution: TPBVPResult, fps) -> None:
     with pytest.raises(InvalidValueError, match="fps"):
-        viz.trajectory_configurations(solution, fps=fps)
+        viz.trajectory_configurations(solution, task, fps=fps)
 
 
 def test_bad_results_and_tasks_are_rejected(
-    solution: TPBVPResult, payload_result: PayloadResult, tmp_path: Path
+    task: Task, solution: TPBVPResult, payload_result: PayloadResult, tmp_path: Path
 ) -> None:
     with pytest.raises(InvalidValueError, match=r"result\.solution"):
-        viz.trajectory_configurations(replace(payload_result, solution=None))
+        viz.trajectory_configurations(replace(payload_result, solution=None), task)
     with pytest.raises(InvalidValueError, match="TPBVPResult"):
-        viz.trajectory_configurations(object())
+        viz.trajectory_configurations(object(), task)
     with pytest.raises(InvalidValueError, match="2 joints"):
         viz.trajectory_configurations(solution, load_task("puma-track"))
-    with pytest.raises(InvalidValueError, match="names no task"):
-        viz.trajectory_configurations(replace(solution, task_name=""))
+    # the task is required: a result's task name is never looked up
+    with pytest.raises(InvalidValueError, match="task name is not looked up"):
+        viz.trajectory_configurations(solution, None)
+    with pytest.raises(TypeError):
+        viz.trajectory_configurations(solution)  # type: ignore[call-arg]
     with pytest.raises(InvalidValueError, match="speed"):
-        viz.export_html(solution, tmp_path / "x.html", speed=0)
+        viz.export_html(solution, tmp_path / "x.html", task, speed=0)
     with pytest.raises(InvalidValueError, match="existing directory"):
-        viz.export_html(solution, tmp_path / "missing" / "x.html")
+        viz.export_html(solution, tmp_path / "missing" / "x.html", task)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -252,7 +257,7 @@ def test_export_html_holds_scene_and_animation(
     assert line["object"]["type"] == "Line"
     pos = line["geometries"][0]["data"]["attributes"]["position"]
     points = np.frombuffer(pos["array"].data, dtype=np.float32).reshape(-1, 3)
-    times, _ = viz.trajectory_configurations(solution, fps=viz.HTML_FPS)
+    times, _ = viz.trajectory_configurations(solution, task, fps=viz.HTML_FPS)
     assert points.shape == (times.size, 3)
     np.testing.assert_allclose(points[0, :2], [0.3, 0.5], atol=TOOL_ATOL)
     np.testing.assert_allclose(points[-1, :2], [2.45, 0.5], atol=TOOL_ATOL)
@@ -282,8 +287,8 @@ def test_export_html_is_self_contained(exported: Path) -> None:
     assert page.count("<script>") == 2
 
 
-def test_export_html_speed_and_loop(solution: TPBVPResult, tmp_path: Path) -> None:
-    path = viz.export_html(solution, tmp_path / "fast.html", fps=10, loop=True, speed=2.0)
+def test_export_html_speed_and_loop(task: Task, solution: TPBVPResult, tmp_path: Path) -> None:
+    path = viz.export_html(solution, tmp_path / "fast.html", task, fps=10, loop=True, speed=2.0)
     (anim,) = [c for c in scene_commands(path.read_text()) if c["type"] == "set_animation"]
     assert anim["options"]["repetitions"] == math.inf
     clip = anim["animations"][0]["clip"]
@@ -292,10 +297,14 @@ def test_export_html_speed_and_loop(solution: TPBVPResult, tmp_path: Path) -> No
 
 
 def test_export_html_is_atomic(
-    solution: TPBVPResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    task: Task, solution: TPBVPResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = tmp_path / "scene.html"
-    viz.export_html(solution, path, fps=5)
+    old_umask = os.umask(0o022)
+    try:
+        viz.export_html(solution, path, task, fps=5)
+    finally:
+        os.umask(old_umask)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.html"]
     assert path.stat().st_mode & 0o777 == 0o644
     path.write_text("old page", encoding="utf-8")
@@ -307,7 +316,7 @@ def test_export_html_is_atomic(
 
     monkeypatch.setattr(os, "replace", fail)
     with pytest.raises(OSError, match="No space left"):
-        viz.export_html(solution, path, fps=5)
+        viz.export_html(solution, path, task, fps=5)
     assert path.read_text(encoding="utf-8") == "old page"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.html"]
 
@@ -331,10 +340,10 @@ def listening_addresses(port: int) -> list[str] | None:
 
 
 def test_play_serves_scene_on_loopback(
-    solution: TPBVPResult, payload_result: PayloadResult
+    task: Task, solution: TPBVPResult, payload_result: PayloadResult
 ) -> None:
     try:
-        url = viz.play(solution, loop=True, speed=0.5)
+        url = viz.play(solution, task, loop=True, speed=0.5)
         assert re.fullmatch(r"http://127\.0\.0\.1:\d+/static/", url)
         with urllib.request.urlopen(url, timeout=5) as reply:
             assert reply.status == 200
@@ -352,8 +361,8 @@ def test_play_serves_scene_on_loopback(
         assert "set_animation" in kinds
         assert kinds.count("set_object") >= 9  # 7 visuals, payload, tool path
         # a second call reuses the server; an explicit address connects to it
-        assert viz.play(payload_result) == url
-        assert viz.play(payload_result, zmq_url=server.zmq_url) == url
+        assert viz.play(payload_result, task) == url
+        assert viz.play(payload_result, task, zmq_url=server.zmq_url) == url
         assert len(viz._servers) == 1
     finally:
         viz.stop_servers()
@@ -362,25 +371,25 @@ def test_play_serves_scene_on_loopback(
 
 
 def test_play_reports_a_server_that_died(
-    solution: TPBVPResult, monkeypatch: pytest.MonkeyPatch
+    task: Task, solution: TPBVPResult, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     try:
-        viz.play(solution, fps=5)
+        viz.play(solution, task, fps=5)
         (server,) = viz._servers
         server.stop()  # the process this test started
         monkeypatch.setattr(viz, "SERVER_TIMEOUT", 0.5)
         with pytest.raises(viz.VisualizationError, match="stopped answering"):
-            viz.play(solution, zmq_url=server.zmq_url, fps=5)
+            viz.play(solution, task, zmq_url=server.zmq_url, fps=5)
         assert server.zmq_url not in viz._visualizers
         # without an address, a fresh server replaces the dead one
-        assert viz.play(solution, fps=5).startswith("http://127.0.0.1:")
+        assert viz.play(solution, task, fps=5).startswith("http://127.0.0.1:")
         assert sum(s.alive() for s in viz._servers) == 1
     finally:
         viz.stop_servers()
 
 
 def test_play_reports_unreachable_server(
-    solution: TPBVPResult, monkeypatch: pytest.MonkeyPatch
+    task: Task, solution: TPBVPResult, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     import socket
 
@@ -389,7 +398,7 @@ def test_play_reports_unreachable_server(
         port = s.getsockname()[1]
     monkeypatch.setattr(viz, "SERVER_TIMEOUT", 0.5)
     with pytest.raises(viz.VisualizationError, match="no meshcat server"):
-        viz.play(solution, zmq_url=f"tcp://127.0.0.1:{port}")
+        viz.play(solution, task, zmq_url=f"tcp://127.0.0.1:{port}")
 
 
 # ------------------------------------------------------------------- browser
