@@ -157,8 +157,8 @@ def test_payload_time_figure_marks_infeasible(tmp_path):
     ]
     fig = plots.payload_time_figure([1.0, 1.2, 0.8], [5.0, 6.5, None])
     ax = fig.axes[0]
-    assert ax.get_xlabel() == "final time t_f [s]"
-    assert ax.get_ylabel() == "maximum payload m_p [kg]"
+    assert ax.get_xlabel() == "final time $t_f$ [s]"
+    assert ax.get_ylabel() == "maximum payload $m_p$ [kg]"
     assert [line.get_label() for line in ax.get_lines()] == ["maximum payload", "infeasible"]
 
 
@@ -179,5 +179,50 @@ def test_failed_figure_write_keeps_old_file(tmp_path, single, monkeypatch):
 
 
 def test_import_is_light():
-    code = "import sys, maxload.show.plots, maxload.results.report; sys.exit('matplotlib' in sys.modules)"
+    code = (
+        "import sys, maxload.show.plots, maxload.results.report; "
+        "sys.exit('matplotlib' in sys.modules)"
+    )
     assert subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).parent).returncode == 0
+
+
+def legend_count(fig) -> int:
+    """Legends of a figure: its own and those of its axes."""
+    return len(fig.legends) + sum(ax.get_legend() is not None for ax in fig.axes)
+
+
+def test_saved_figures_have_one_legend_and_math_text_titles(tmp_path, single, monkeypatch):
+    task, sol = single
+    saved = []
+    real_save = plots.save_figure
+
+    def spy(fig, directory, stem, formats=plots.FORMATS):
+        saved.append((stem, fig))
+        return real_save(fig, directory, stem, formats)
+
+    monkeypatch.setattr(plots, "save_figure", spy)
+    plots.write_figures(sol, task, tmp_path)
+    plots.write_time_study_figure([1.0, 1.2], [5.0, None], tmp_path, "single-link")
+    puma = load_task("puma-track")  # three joints, a bounded base drive, two path views
+    fake = fake_trajectory(puma, base_bounds=True)
+    plots.write_figures(fake, puma, tmp_path / "puma")
+    stems = [stem for stem, _ in saved]
+    assert stems == [
+        "angles",
+        "velocities",
+        "torques",
+        "path",
+        plots.TIME_STUDY_FIGURE,
+        "angles",
+        "velocities",
+        "torques",
+        "base_force",
+        "path",
+    ]
+    for stem, fig in saved:
+        assert legend_count(fig) == 1, stem
+        title = fig.get_suptitle()
+        assert "$m_p$" in title, (stem, title)
+        assert "m_p" not in title.replace("$m_p$", ""), (stem, title)  # no ASCII m_p
+        if stem != plots.TIME_STUDY_FIGURE:
+            assert "$t_f$ = " in title and "t_f =" not in title.replace("$t_f$ =", "")

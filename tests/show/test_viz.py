@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.show.viz`: configurations, HTML export, the meshcat server, a real browser.
+"""Tests of :mod:`maxload.show.viz`: configurations, HTML export, meshcat server, a real browser.
 
 One real solution (Case 1, ``wheeled-2link`` at 6 kg, about a second) feeds
 every test.  The HTML export is read back command by command (meshcat's

@@ -1,4 +1,4 @@
-"""Figures (matplotlib, :mod:`~maxload.show.plots`) and playback (meshcat, :mod:`~maxload.show.viz`).
+"""Figures (:mod:`~maxload.show.plots`) and playback (:mod:`~maxload.show.viz`) of a solution.
 
 Both import their heavy libraries inside the functions that need them, so
 ``import maxload`` stays fast and headless.  Every function takes the trajectory

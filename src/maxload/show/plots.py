@@ -11,14 +11,19 @@
   in x–y, a spatial one in two projections (x–y and y–z);
 * ``payload_vs_final_time``: the maximum payload of a time study (Table V).
 
-Every function takes a solution with the fields of
-:class:`~maxload.indirect.bvp.TPBVPResult` (``t``, ``q``, ``v``, ``u``, ``upper``,
-``lower``, ``base_force``, ``base_upper``, ``base_lower``, ``payload``,
-``final_time``): a live result or a
-:class:`~maxload.results.report.SavedTrajectory`.  matplotlib is imported inside the
-functions (``import maxload.show.plots`` stays light and needs no display); figures
-are :class:`matplotlib.figure.Figure` objects outside pyplot's registry, and
-files are written atomically (:func:`maxload._files.atomic_writer`).
+Every function takes a :class:`~maxload.trajectory.Trajectory` (``t``, ``q``,
+``v``, ``u``, ``upper``, ``lower``, ``base_force``, ``base_upper``,
+``base_lower``, ``payload``, ``final_time``; a TPBVP or direct solution, or one
+read back from a result directory) and the :class:`~maxload.task.Task` it
+solves: the joint names, units, boundary values and the robot drawn come from
+that task, never from a bundled task of the same name.  Each figure has one
+legend (below its subplots), and its title gives the payload and the final
+time in math text ($m_p$, $t_f$).
+
+matplotlib is imported inside the functions (``import maxload.show.plots``
+stays light and needs no display); figures are :class:`matplotlib.figure.Figure`
+objects outside pyplot's registry, and files are written atomically
+(:func:`maxload._files.atomic_writer`).
 """
 
 from __future__ import annotations
@@ -34,12 +39,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from maxload._files import atomic_writer
+from maxload.show.motion import arm_positions, as_trajectory, check_task, task_at
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from maxload.task import Task
+    from maxload.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
@@ -59,6 +66,10 @@ PATH_SAMPLES = 201
 PLANAR_TOLERANCE = 1e-6
 #: Width of one subplot row [in] and height of one subplot row [in].
 FIG_WIDTH, ROW_HEIGHT = 7.0, 2.0
+#: Font size of legends [pt].
+LEGEND_FONTSIZE = 8
+#: Font size of figure titles [pt].
+TITLE_FONTSIZE = 10
 
 
 def figure_files(formats: Sequence[str] = FORMATS) -> list[str]:
@@ -81,9 +92,7 @@ def _figure(**kwargs: Any) -> Figure:
 
 
 # ---------------------------------------------------------------- joints
-def _is_prismatic(task: Task | None, joint: str) -> bool:
-    if task is None:
-        return False
+def _is_prismatic(task: Task, joint: str) -> bool:
     model = task.robot.model
     if not model.existJointName(joint):
         return False
@@ -91,37 +100,41 @@ def _is_prismatic(task: Task | None, joint: str) -> bool:
     return short.startswith("JointModelP") and not short.startswith("JointModelPlanar")
 
 
-def _units(task: Task | None, joint: str) -> tuple[str, str, str]:
+def _units(task: Task, joint: str) -> tuple[str, str, str]:
     """(position, velocity, effort) units of a joint."""
     if _is_prismatic(task, joint):
         return "m", "m/s", "N"
     return "rad", "rad/s", "N·m"
 
 
-def _arm_names(traj: Any, task: Task | None) -> list[str]:
-    m = np.shape(traj.q)[0]
-    if task is not None and task.robot.n_arm == m:
-        return list(task.robot.arm_joints)
-    names = list(getattr(traj, "arm_joints", ()) or ())
-    return names if len(names) == m else [f"joint {i + 1}" for i in range(m)]
+def _math_safe(text: str) -> str:
+    """``text`` with its dollar signs escaped, so matplotlib shows them as they are."""
+    return text.replace("$", r"\$")
 
 
-def _base_names(traj: Any, task: Task | None, n: int) -> list[str]:
-    if task is not None and task.robot.n_base == n:
-        return list(task.robot.base_joints)
-    names = list(getattr(traj, "base_joints", ()) or ())
-    return names if len(names) == n else [f"base {i + 1}" for i in range(n)]
+def _title(traj: Trajectory, task: Task, what: str) -> str:
+    """``<task>: <what> ($m_p$ = … kg, $t_f$ = … s)``, in matplotlib's math text."""
+    name = _math_safe(task.name or "solution")
+    return f"{name}: {what} ($m_p$ = {traj.payload:.4g} kg, $t_f$ = {traj.final_time:.4g} s)"
 
 
-def _title(traj: Any, task: Task | None, what: str) -> str:
-    name = (task.name if task is not None else getattr(traj, "task_name", "")) or "solution"
-    return f"{name}: {what} (m_p = {traj.payload:.4g} kg, t_f = {traj.final_time:.4g} s)"
+def _one_legend(fig: Figure, ax: Axes, ncols: int = 3) -> None:
+    """One legend for the whole figure, below its subplots, from the handles of ``ax``."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=min(ncols, len(handles)),
+            fontsize=LEGEND_FONTSIZE,
+        )
 
 
 def _stacked(n: int, title: str) -> tuple[Figure, list[Axes]]:
     fig = _figure(figsize=(FIG_WIDTH, ROW_HEIGHT * n + 1.0), layout="constrained")
     axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0].tolist()
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(title, fontsize=TITLE_FONTSIZE)
     axes[-1].set_xlabel("time t [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -129,31 +142,32 @@ def _stacked(n: int, title: str) -> tuple[Figure, list[Axes]]:
 
 
 # ------------------------------------------------------------- time plots
-def angles_figure(traj: Any, task: Task | None = None) -> Figure:
+def angles_figure(traj: Trajectory, task: Task) -> Figure:
     """Arm joint positions q(t) [rad or m], one subplot per joint (Figs. 4, 10)."""
-    names = _arm_names(traj, task)
+    task = check_task(traj, task)
+    names = list(task.robot.arm_joints)
     fig, axes = _stacked(len(names), _title(traj, task, "joint angles"))
     for i, (ax, name) in enumerate(zip(axes, names, strict=True)):
         unit = _units(task, name)[0]
-        ax.plot(traj.t, traj.q[i], color="C0", lw=1.6, label=f"q ({name})")
-        if task is not None and task.x0.size == 2 * len(names):
-            ax.plot([traj.t[0]], [task.x0[i]], "o", color="k", ms=4, label="boundary values")
-            ax.plot([traj.t[-1]], [task.xf[i]], "o", color="k", ms=4)
+        ax.plot(traj.t, traj.q[i], color="C0", lw=1.6, label="q(t)")
+        ax.plot([traj.t[0]], [task.x0[i]], "o", color="k", ms=4, label="boundary values")
+        ax.plot([traj.t[-1]], [task.xf[i]], "o", color="k", ms=4)
         ax.set_ylabel(f"{name} [{unit}]")
-        ax.legend(loc="best", fontsize=8)
+    _one_legend(fig, axes[0])
     return fig
 
 
-def velocities_figure(traj: Any, task: Task | None = None) -> Figure:
+def velocities_figure(traj: Trajectory, task: Task) -> Figure:
     """Arm joint velocities v(t) [rad/s or m/s], one subplot per joint (Figs. 5, 11)."""
-    names = _arm_names(traj, task)
+    task = check_task(traj, task)
+    names = list(task.robot.arm_joints)
     fig, axes = _stacked(len(names), _title(traj, task, "joint velocities"))
     for i, (ax, name) in enumerate(zip(axes, names, strict=True)):
         unit = _units(task, name)[1]
-        ax.plot(traj.t, traj.v[i], color="C2", lw=1.6, label=f"v ({name})")
+        ax.plot(traj.t, traj.v[i], color="C2", lw=1.6, label="v(t)")
         ax.axhline(0.0, color="k", lw=0.6)
         ax.set_ylabel(f"{name} [{unit}]")
-        ax.legend(loc="best", fontsize=8)
+    _one_legend(fig, axes[0])
     return fig
 
 
@@ -171,33 +185,38 @@ def _bounded(
     ax.set_ylim(bottom, top)
 
 
-def torques_figure(traj: Any, task: Task | None = None) -> Figure:
+def torques_figure(traj: Trajectory, task: Task) -> Figure:
     """Actuator torques u(t) with their speed-dependent bounds U±(v) (Figs. 6–7, 12)."""
-    names = _arm_names(traj, task)
+    task = check_task(traj, task)
+    names = list(task.robot.arm_joints)
     fig, axes = _stacked(len(names), _title(traj, task, "actuator torques and bounds"))
     for i, (ax, name) in enumerate(zip(axes, names, strict=True)):
         unit = _units(task, name)[2]
-        _bounded(ax, traj.t, traj.u[i], traj.upper[i], traj.lower[i], f"u ({name})")
+        _bounded(ax, traj.t, traj.u[i], traj.upper[i], traj.lower[i], "u(t)")
         ax.set_ylabel(f"{name} [{unit}]")
-        ax.legend(loc="best", fontsize=8, ncol=3)
+    _one_legend(fig, axes[0])
     return fig
 
 
-def base_force_figure(traj: Any, task: Task | None = None) -> Figure | None:
+def base_force_figure(traj: Trajectory, task: Task) -> Figure | None:
     """The base drive's force [N] or torque [N·m] with its bound; None when unbounded."""
-    up = getattr(traj, "base_upper", None)
-    lo = getattr(traj, "base_lower", None)
-    force = getattr(traj, "base_force", None)
+    task = check_task(traj, task)
+    up, lo, force = traj.base_upper, traj.base_lower, traj.base_force
     if up is None or lo is None or force is None or np.size(force) == 0:
         return None
+    names = list(task.robot.base_joints)
     n = np.shape(force)[0]
-    names = _base_names(traj, task, n)
+    if n != len(names):
+        raise ValueError(
+            f"base_force: expected {len(names)} rows (the base joints of task {task.name!r}), "
+            f"got {n}"
+        )
     fig, axes = _stacked(n, _title(traj, task, "base drive and its bound"))
     for i, (ax, name) in enumerate(zip(axes, names, strict=True)):
-        unit = _units(task, name)[2] if task is not None else "N or N·m"
-        _bounded(ax, traj.t, force[i], up[i], lo[i], f"F ({name})")
+        unit = _units(task, name)[2]
+        _bounded(ax, traj.t, force[i], up[i], lo[i], "F(t)")
         ax.set_ylabel(f"{name} [{unit}]")
-        ax.legend(loc="best", fontsize=8, ncol=3)
+    _one_legend(fig, axes[0])
     return fig
 
 
@@ -208,12 +227,6 @@ def _chain_frames(task: Task) -> list[str]:
     if task.robot.payload_frame not in frames:
         frames.append(task.robot.payload_frame)
     return frames
-
-
-def _arm_at(traj: Any, times: np.ndarray) -> np.ndarray:
-    """Arm positions (m, N) at ``times`` by linear interpolation on the mesh."""
-    t = np.asarray(traj.t, dtype=float)
-    return np.vstack([np.interp(times, t, row) for row in np.asarray(traj.q, dtype=float)])
 
 
 def _box_visuals(task: Task) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -275,7 +288,7 @@ def _box_outline(task: Task, q: np.ndarray, boxes: list, dims: tuple[int, int]) 
     return outlines
 
 
-def path_figure(traj: Any, task: Task) -> Figure:
+def path_figure(traj: Trajectory, task: Task) -> Figure:
     """Cartesian path of the base and the tool with the robot at five instants (Figs. 3, 9).
 
     The robot is drawn through the frames of its arm joints and its payload
@@ -283,15 +296,14 @@ def path_figure(traj: Any, task: Task) -> Figure:
     :func:`maxload.task.configuration` at t = 0, t_f/4, t_f/2, 3t_f/4, t_f; the
     base's box visuals (from the URDF) are outlined at the same instants.
     """
-    from maxload.results.report import task_at
     from maxload.task import configuration
 
-    task = task_at(task, traj.final_time)
+    task = task_at(check_task(traj, task), traj.final_time)
     robot = task.robot
     frames = _chain_frames(task)
     tf = float(traj.final_time)
     ts = np.linspace(0.0, tf, PATH_SAMPLES)
-    qs = _arm_at(traj, ts)
+    qs = arm_positions(traj, ts)
     chain = np.empty((ts.size, len(frames), 3))
     for k, t in enumerate(ts):
         q = configuration(task, float(t), qs[:, k])
@@ -310,7 +322,7 @@ def path_figure(traj: Any, task: Task) -> Figure:
         figsize=(FIG_WIDTH if planar else 2 * FIG_WIDTH * 0.72, 5.6), layout="constrained"
     )
     axes = fig.subplots(1, len(views), squeeze=False)[0]
-    fig.suptitle(_title(traj, task, "Cartesian path"), fontsize=10)
+    fig.suptitle(_title(traj, task, "Cartesian path"), fontsize=TITLE_FONTSIZE)
     import matplotlib as mpl
 
     cmap = mpl.colormaps["viridis"]
@@ -350,7 +362,7 @@ def path_figure(traj: Any, task: Task) -> Figure:
         ax.grid(True, alpha=0.3)
         if not planar:
             ax.set_title(f"{label} ({axis_names[a]}–{axis_names[b]})", fontsize=9)
-    axes[-1].legend(loc="best", fontsize=8)
+    _one_legend(fig, axes[0], ncols=len(SNAPSHOT_FRACTIONS) + 2)
     return fig
 
 
@@ -360,7 +372,7 @@ def payload_time_figure(
     payloads: Sequence[float | None],
     task_name: str = "",
 ) -> Figure:
-    """Maximum payload m_p [kg] against the final time t_f [s] (the paper's Table V study).
+    """Maximum payload $m_p$ [kg] against the final time $t_f$ [s] (the paper's Table V study).
 
     Final times with no feasible payload (``None`` or NaN) are marked on the time axis.
     """
@@ -376,13 +388,14 @@ def payload_time_figure(
         ax.annotate(f"{y:.3g}", (x, y), textcoords="offset points", xytext=(0, 7), ha="center")
     if np.any(~ok):
         ax.plot(tf[~ok], np.zeros(np.sum(~ok)), "x", color="C3", ms=8, mew=2, label="infeasible")
-    ax.set_xlabel("final time t_f [s]")
-    ax.set_ylabel("maximum payload m_p [kg]")
+    ax.set_xlabel("final time $t_f$ [s]")
+    ax.set_ylabel("maximum payload $m_p$ [kg]")
     top = float(np.max(mp[ok])) if np.any(ok) else 1.0
     ax.set_ylim(0.0, 1.15 * top)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(f"{task_name}: maximum payload against final time".lstrip(": "), fontsize=10)
+    _one_legend(fig, ax)
+    title = f"{_math_safe(task_name)}: maximum payload $m_p$ against final time $t_f$"
+    fig.suptitle(title.lstrip(": "), fontsize=TITLE_FONTSIZE)
     return fig
 
 
@@ -414,15 +427,20 @@ def write_figures(
     Parameters
     ----------
     traj
-        A :class:`~maxload.indirect.bvp.TPBVPResult`, a result with a ``.solution``, or a
-        :class:`~maxload.results.report.SavedTrajectory`.
+        A :class:`~maxload.trajectory.Trajectory` (a TPBVP or direct solution,
+        or one read back from a result directory), or a search result with a
+        ``.solution`` (see :func:`maxload.show.motion.as_trajectory`).
     task
-        The task solved.
+        The task solved (required).
+
+    Raises
+    ------
+    InvalidValueError
+        Not a trajectory, a search result without a solution, or a task whose
+        arm does not match.
     """
-    if not hasattr(traj, "q") and hasattr(traj, "solution"):
-        traj = traj.solution
-    if traj is None:
-        raise ValueError("no solution to plot")
+    traj = as_trajectory(traj)
+    task = check_task(traj, task)
     makers = {
         "angles": lambda: angles_figure(traj, task),
         "velocities": lambda: velocities_figure(traj, task),
