@@ -232,6 +232,34 @@ def test_payload_radius_grows_with_mass() -> None:
     assert radii[-1] == pytest.approx(0.1151, abs=1e-3)
 
 
+#: A payload that hides a UR5 when drawn as a steel ball: ~0.2 m of radius [kg].
+HEAVY_PAYLOAD = 277.0
+
+
+def test_payload_radius_is_capped_by_the_arms_reach() -> None:
+    reach = 0.85  # about a UR5's [m]
+    steel = viz.payload_radius(HEAVY_PAYLOAD)
+    assert steel == pytest.approx(0.2034, abs=1e-3)  # uncapped: (3·277 / (4π·7850))^(1/3)
+    capped = viz.payload_radius(HEAVY_PAYLOAD, reach)
+    assert capped == pytest.approx(viz.PAYLOAD_MAX_FRACTION * reach)
+    assert viz.payload_radius(1e6, reach) == capped  # the cap holds for any mass
+    # light payloads keep growing with the mass under the cap
+    assert viz.payload_radius(0.0, reach) < viz.payload_radius(1.0, reach) < capped
+
+
+def test_heavy_payload_sphere_in_the_scene_is_capped(task: Task, solution: TPBVPResult) -> None:
+    heavy = replace(solution, payload=HEAVY_PAYLOAD, raw=None)
+    page = viz.scene_html(heavy, task, fps=5)
+    objects = {c["path"]: c for c in scene_commands(page) if c["type"] == "set_object"}
+    radius = objects["/meshcat/maxload/wheeled-2link/payload"]["object"]["geometries"][0]["radius"]
+    # the two-link arm reaches 0.5 + 0.5 m at most (0.86 m along Case 1's motion)
+    assert radius <= viz.PAYLOAD_MAX_FRACTION * 1.0
+    assert radius < 0.5 * viz.payload_radius(HEAVY_PAYLOAD)
+    # the mass is written in the page's title and caption (meshcat has no text geometry)
+    assert "payload 277 kg</title>" in page
+    assert "<i>m</i><sub>p</sub> = 277 kg" in page
+
+
 # --------------------------------------------------------------- HTML export
 def test_export_html_holds_scene_and_animation(
     exported: Path, task: Task, solution: TPBVPResult
