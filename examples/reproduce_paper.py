@@ -115,7 +115,7 @@ def single_link_section() -> list[str]:
 
 
 def direct_section(runs: dict) -> list[str]:
-    """Node convergence of the direct method next to the indirect search (issue: cross-check)."""
+    """Node convergence of the direct method next to the indirect search: a cross-check."""
     from maxload.direct.nlp import max_payload_direct
 
     lines = [
@@ -166,7 +166,7 @@ def direct_section(runs: dict) -> list[str]:
 
 
 def robust_section() -> list[str]:
-    """Plain Fig. 1 rule against the robust, certified search (issue 7)."""
+    """Plain Fig. 1 rule against the robust, certified search."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -1,4 +1,4 @@
-"""Plain Fig. 1 search against the robust, certified search (issue 7), as a Markdown table.
+"""Plain Fig. 1 search against the robust, certified search, as a Markdown table.
 
 For each task: the plain rule (the first solver failure counts,
 ``max_payload(task, robust=False)``), the robust search with certification

@@ -9,7 +9,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_example(script: str, *args: str) -> None:
+#: The quick start's length: it must stay a quick start [lines].
+QUICKSTART_MAX_LINES = 20
+
+
+def run_example(script: str, *args: str) -> subprocess.CompletedProcess:
     """Run ``examples/<script>`` headless with ``args``; it must exit 0."""
     proc = subprocess.run(
         [sys.executable, str(ROOT / "examples" / script), *args],
@@ -19,6 +23,19 @@ def run_example(script: str, *args: str) -> None:
         check=False,
     )
     assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_quickstart_solves_verifies_and_plots(tmp_path: Path) -> None:
+    script = ROOT / "examples" / "quickstart.py"
+    assert len(script.read_text(encoding="utf-8").splitlines()) <= QUICKSTART_MAX_LINES
+    out = tmp_path / "figures"
+    proc = run_example("quickstart.py", "--out", str(out))
+    assert "converged True, verified True" in proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    stems = ("angles", "path", "torques", "velocities")
+    assert names == sorted(f"{s}.{e}" for s in stems for e in ("png", "svg"))
+    assert (out / "path.png").read_bytes().startswith(b"\x89PNG")
 
 
 def test_reproduce_paper_quick(tmp_path: Path) -> None:
