@@ -34,6 +34,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from maxload._files import atomic_writer
+from maxload.results.names import FIGURE_FORMATS as FORMATS
+from maxload.results.names import SOLUTION_FIGURES, TIME_STUDY_FIGURE, figure_files
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -43,14 +45,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: File formats written by default.
-FORMATS = ("png", "svg")
 #: Resolution of the PNG files [dots per inch].
 PNG_DPI = 150
-#: Figures of one solution, in the order they are written.
-SOLUTION_FIGURES = ("angles", "velocities", "torques", "base_force", "path")
-#: Figure of a time study.
-TIME_STUDY_FIGURE = "payload_vs_final_time"
 #: Fractions of t_f at which the robot is drawn on the path figure [1].
 SNAPSHOT_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Samples along the path [1].
@@ -59,12 +55,6 @@ PATH_SAMPLES = 201
 PLANAR_TOLERANCE = 1e-6
 #: Width of one subplot row [in] and height of one subplot row [in].
 FIG_WIDTH, ROW_HEIGHT = 7.0, 2.0
-
-
-def figure_files(formats: Sequence[str] = FORMATS) -> list[str]:
-    """Every file name the figures of a result can have."""
-    stems = (*SOLUTION_FIGURES, TIME_STUDY_FIGURE)
-    return [f"{s}.{ext}" for s in stems for ext in formats]
 
 
 def _figure(**kwargs: Any) -> Figure:
@@ -283,7 +273,7 @@ def path_figure(traj: Any, task: Task) -> Figure:
     :func:`maxload.task.configuration` at t = 0, t_f/4, t_f/2, 3t_f/4, t_f; the
     base's box visuals (from the URDF) are outlined at the same instants.
     """
-    from maxload.results.report import task_at
+    from maxload.results.sections import task_at
     from maxload.task import configuration
 
     task = task_at(task, traj.final_time)

@@ -1,4 +1,4 @@
-"""Tests of :mod:`maxload.results.report`: result directories, atomic writes, checkpoints, resume.
+"""Tests of the dictionary interface :mod:`maxload.results.report`: result directories, atomic writes, checkpoints, resume.
 
 Everything runs in-process on the cheap ``single-link`` task.
 """
