@@ -109,6 +109,15 @@ def test_solve_writes_result_and_shows_progress(solved):
     no_temp_files(solved)
 
 
+def test_solve_out_writes_the_figures_unless_no_plot(tmp_path, solved):
+    names = {p.name for p in solved.iterdir()}
+    assert {"angles.png", "angles.svg", "torques.png", "path.svg"} <= names
+    out = tmp_path / "quiet"
+    proc = ok(run("solve", TASK, "--out", str(out), "--no-plot", "--no-certify"))
+    assert not [p for p in out.iterdir() if p.suffix in (".png", ".svg")]
+    assert "figures:" not in proc.stdout and summary(out)["status"] == "complete"
+
+
 def test_solve_progress_on_stderr_table_on_stdout(tmp_path):
     proc = ok(run("solve", TASK))  # no --out: nothing written
     probe_lines = [line for line in proc.stderr.splitlines() if line.lstrip().startswith("probe")]
@@ -147,7 +156,7 @@ def test_resume_gives_the_uninterrupted_result(tmp_path, solved):
 
 
 def test_solve_is_certified_by_default_and_plain_on_request(solved):
-    """The CLI certifies with the direct method unless told not to (issue 7)."""
+    """The CLI certifies with the direct method unless told not to."""
     s = summary(solved)["search"]
     assert s["rule"] == "robust" and s["certified"] is True and s["gap_cause"] is None
     assert s["direct_payload"] == pytest.approx(SINGLE_LINK_PAYLOAD, rel=DIRECT_RTOL)

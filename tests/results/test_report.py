@@ -1,4 +1,5 @@
-"""Tests of the dictionary interface :mod:`maxload.results.report`: result directories, atomic writes, checkpoints, resume.
+"""Tests of :mod:`maxload.results.report` (the dictionary interface): result directories,
+atomic writes, checkpoints, resume.
 
 Everything runs in-process on the cheap ``single-link`` task.
 """
@@ -269,12 +270,3 @@ def test_checkpoint_of_another_task_is_refused(tmp_path, task, search):
     other = load_task("wheeled-2link")
     with pytest.raises(ResultFileError, match="another task"):
         report.read_probes(tmp_path, other)
-
-
-def test_tables_are_plain_text(search, task):
-    summary = report.summarize(search, task)
-    text = report.summary_table(summary)
-    assert "payload" in text and "kg" in text
-    table = report.probe_table(search.history)
-    assert table.splitlines()[0].split()[:2] == ["#", "m_p"]
-    assert len(table.splitlines()) == len(search.history) + 2

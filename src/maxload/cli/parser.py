@@ -1,0 +1,265 @@
+"""The argument parser of ``maxload``: verbs, options and their checks.
+
+Each verb's parser records the verb's name (``args.verb``); :mod:`maxload.cli.main`
+maps it to its command (:data:`maxload.cli.commands.COMMANDS`).  Bad values
+raise :class:`UsageError` (exit code 2, one line on stderr), never ``SystemExit``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+
+from maxload.cli.render import PROG
+from maxload.direct import DEFAULT_NODES
+
+#: Test hook: behave as if interrupted after this many newly solved probes.
+STOP_ENV = "MAXLOAD_STOP_AFTER_PROBES"
+DEMO_TASK = "wheeled-2link"
+#: Methods of ``maxload solve``.
+SOLVE_METHODS = ("indirect", "direct", "both")
+#: Fewest mesh nodes of the direct method (maxload.direct.nlp.DirectTranscription).
+DIRECT_NODES_MIN = 3
+#: Collocation schemes of the direct method (maxload.direct.nlp.METHODS).
+DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
+#: Bracketing rules of the searches.
+BRACKETINGS = ("fig1", "direct")
+
+
+class UsageError(Exception):
+    """A bad command line (reported like argparse errors, exit code 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def _number(text: str, unit: str, positive: bool) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number [{unit}], got {text!r}") from None
+    if not math.isfinite(x) or x < 0 or (positive and x == 0):
+        bound = "> 0" if positive else ">= 0"
+        raise argparse.ArgumentTypeError(f"expected a finite number {bound} [{unit}], got {text!r}")
+    return x
+
+
+def _nonneg_float(text: str) -> float:
+    return _number(text, "kg", positive=False)
+
+
+def _pos_float(text: str) -> float:
+    return _number(text, "s", positive=True)
+
+
+def _whole(text: str, least: int, what: str = "") -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < least:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {least}{what}, got {text!r}")
+    return n
+
+
+def _pos_int(text: str) -> int:
+    return _whole(text, 1)
+
+
+def _nodes(text: str) -> int:
+    return _whole(text, DIRECT_NODES_MIN, " (mesh nodes)")
+
+
+def parse_final_times(text: str) -> list[float]:
+    """``A:B:N`` (N final times from A to B [s]) or ``A,B,...``, sorted and distinct.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Malformed, non-positive or non-finite.
+    """
+    import numpy as np
+
+    what = "START:STOP:COUNT (e.g. 1.0:1.6:7) or a comma-separated list of final times [s]"
+    try:
+        if ":" in text:
+            parts = text.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if n < 1 or (n == 1 and a != b) or b < a:
+                raise ValueError
+            values = np.linspace(a, b, n).tolist()
+        else:
+            values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if not values or not all(math.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected positive final times: {what}, got {text!r}")
+    return sorted({round(v, 12) for v in values})
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``maxload``."""
+    from maxload._version import __version__
+
+    common = _Parser(add_help=False)
+    common.add_argument(
+        "--json", action="store_true", default=argparse.SUPPRESS, help="print JSON on stdout"
+    )
+    common.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show logs on stderr",
+    )
+    common.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="debug logs and tracebacks",
+    )
+    parser = _Parser(
+        prog=PROG,
+        description="Maximum load-carrying capacity of mobile manipulators "
+        "(Korayem, Nikoobin & Azimirad, Robotica 2009).",
+        epilog="TASK: a bundled task name (see 'maxload cases') or a .toml file. "
+        "RESULT: a directory written with --out. Exit codes: 0 ok, 1 nothing feasible, "
+        "2 bad input, 130 interrupted.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--json", action="store_true", default=False, help=argparse.SUPPRESS)
+    parser.add_argument("-v", "--verbose", action="store_true", default=False, help="show logs")
+    parser.add_argument("--debug", action="store_true", default=False, help="show tracebacks")
+    verbs = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
+
+    search_rule = _Parser(add_help=False)
+    search_rule.add_argument(
+        "--plain",
+        action="store_true",
+        default=False,
+        help="the paper's Fig. 1 rule: the first solver failure counts (no retries, no "
+        "proofs of infeasibility, no certification)",
+    )
+    search_rule.add_argument(
+        "--bracketing",
+        choices=BRACKETINGS,
+        default="fig1",
+        help="fig1: the paper's search from m_p,min (default); direct: the direct method's "
+        "maximum first, then Fig. 1's grid point just below it (2 probes when the methods "
+        "agree)",
+    )
+    search_rule.add_argument(
+        "--no-certify",
+        dest="certify",
+        action="store_false",
+        default=True,
+        help="skip the certification by the direct method (by default its limit is "
+        "compared with the result and the search resumes when it is > 2 %% higher)",
+    )
+
+    def verb(name: str, help_: str, parents: Sequence[_Parser] = ()) -> _Parser:
+        p = verbs.add_parser(name, parents=[common, *parents], help=help_, description=help_)
+        return p
+
+    verb("cases", "list the bundled tasks")
+
+    p = verb(
+        "solve",
+        "maximum-payload search (the paper's Fig. 1, robust to solver failures, certified "
+        "by the direct method)",
+        [search_rule],
+    )
+    p.add_argument("task", metavar="TASK")
+    p.add_argument("--out", metavar="DIR", help="write the result directory (and checkpoints)")
+    p.add_argument("--resume", action="store_true", help="continue the search saved in --out DIR")
+    p.add_argument(
+        "--plot",
+        action="store_true",
+        default=None,
+        help="write the figures into --out DIR (the default with --out)",
+    )
+    p.add_argument("--no-plot", dest="plot", action="store_false", help="do not write the figures")
+    p.add_argument(
+        "--method",
+        choices=SOLVE_METHODS,
+        default="indirect",
+        help="indirect: the PMP payload search (default); direct: one NLP by collocation "
+        "and IPOPT; both: the two, compared",
+    )
+    p.add_argument(
+        "--nodes",
+        type=_nodes,
+        metavar="N",
+        help=f"mesh nodes of the direct method (default {DEFAULT_NODES})",
+    )
+    p.add_argument(
+        "--scheme",
+        choices=DIRECT_SCHEMES,
+        help=f"collocation of the direct method (default {DIRECT_SCHEMES[0]})",
+    )
+
+    p = verb("tpbvp", "solve the TPBVP at one payload and verify it")
+    p.add_argument("task", metavar="TASK")
+    p.add_argument("--payload", type=_nonneg_float, required=True, metavar="KG")
+    p.add_argument("--final-time", type=_pos_float, metavar="S", help="override t_f [s]")
+    p.add_argument("--out", metavar="DIR")
+    p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
+
+    p = verb("min-time", "minimum final time at a payload")
+    p.add_argument("task", metavar="TASK")
+    p.add_argument("--payload", type=_nonneg_float, required=True, metavar="KG")
+    p.add_argument("--out", metavar="DIR")
+    p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
+
+    p = verb("sweep", "maximum payload for each final time (Table V)", [search_rule])
+    p.add_argument("task", metavar="TASK")
+    p.add_argument(
+        "--final-times",
+        type=parse_final_times,
+        required=True,
+        metavar="A:B:N",
+        help="N final times from A to B [s], or a comma-separated list",
+    )
+    p.add_argument(
+        "--workers", type=_pos_int, metavar="N", help="parallel processes (default: one per core)"
+    )
+    p.add_argument("--out", metavar="DIR")
+
+    p = verb("verify", "rebuild a saved solution from its mesh and verify it open loop")
+    p.add_argument("result", metavar="RESULT")
+
+    p = verb("plot", "write the figures of a result into its directory")
+    p.add_argument("result", metavar="RESULT")
+
+    p = verb("play", "live meshcat playback on 127.0.0.1 (until Ctrl-C)")
+    p.add_argument("result", metavar="RESULT")
+    p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    p.add_argument("--loop", action="store_true", help="repeat the motion")
+
+    p = verb("html", "write a self-contained HTML playback of a result")
+    p.add_argument("result", metavar="RESULT")
+    p.add_argument("-o", "--output", required=True, metavar="FILE")
+
+    p = verb("demo", "solve Case 1 and write its figures and HTML playback", [search_rule])
+    p.add_argument("task", metavar="TASK", nargs="?", default=DEMO_TASK)
+    p.add_argument("--out", metavar="DIR", help="result directory (default: out/TASK)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted demo search")
+    p.set_defaults(plot=False)
+    return parser
+
+
+__all__ = [
+    "DEMO_TASK",
+    "DIRECT_NODES_MIN",
+    "DIRECT_SCHEMES",
+    "SOLVE_METHODS",
+    "STOP_ENV",
+    "UsageError",
+    "build_parser",
+    "parse_final_times",
+]

@@ -1,0 +1,73 @@
+"""Tests of :mod:`maxload.search.sweep`: one point, and the driver serial or on an executor."""
+
+from __future__ import annotations
+
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import pytest
+
+from maxload.results.directory import ResultStore, load_result
+from maxload.search.sweep import SweepRow, points_of, run_point, sweep
+from maxload.task import load_task
+
+TASK = "single-link"
+RULE = {"robust": True, "certify": False, "bracketing": "fig1"}
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task(TASK)
+
+
+def test_point_carries_the_document_and_rebuilds_the_task(task):
+    (point,) = points_of(task, [0.9], **RULE)
+    assert point.document == task.document and point.final_time == 0.9
+    assert point.task().final_time == 0.9 and point.task().name == TASK
+
+
+def test_run_point_writes_its_directory(task, tmp_path):
+    (point,) = points_of(task, [1.0], **RULE, directory=str(tmp_path))
+    row = run_point(point, ResultStore())
+    assert row.success and row.payload > 0 and row.error is None
+    assert row.bracket[0] == row.payload < row.bracket[1]
+    assert row.directory == "tf-1" and load_result(tmp_path / "tf-1").payload == row.payload
+    assert SweepRow.from_dict(row.to_dict()) == row
+
+
+def test_serial_and_executor_give_the_same_rows(task):
+    points = points_of(task, [0.8, 1.0], **RULE)
+    serial = sweep(points)
+    seen: list[SweepRow] = []
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        pooled = sweep(points, executor=pool, on_row=seen.append)
+    assert seen == pooled
+    by_tf = {r.final_time: r.payload for r in pooled}
+    assert by_tf == {r.final_time: r.payload for r in serial}
+
+
+def test_a_failing_point_is_a_row_not_an_exception(task):
+    (point,) = points_of(task, [1.0], **RULE)
+    bad = type(point)(document={"name": "broken"}, final_time=1.0)
+    row = run_point(bad)
+    assert not row.success and row.error and row.payload is None
+
+
+class _Interrupting:
+    """An executor whose second future raises KeyboardInterrupt; it records cancellations."""
+
+    def __init__(self) -> None:
+        self.futures: list[Future] = []
+
+    def submit(self, fn, *args):
+        fut: Future = Future()
+        if len(self.futures) == 1:
+            fut.set_exception(KeyboardInterrupt())
+        self.futures.append(fut)
+        return fut
+
+
+def test_ctrl_c_cancels_the_pending_points(task):
+    ex = _Interrupting()
+    with pytest.raises(KeyboardInterrupt):
+        sweep(points_of(task, [0.8, 0.9, 1.0], **RULE), executor=ex)  # type: ignore[arg-type]
+    assert ex.futures[0].cancelled() and ex.futures[2].cancelled()
