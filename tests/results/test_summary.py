@@ -121,3 +121,8 @@ def test_written_summary_is_the_record(tmp_path):
     back = load_result(tmp_path)
     assert back.record.to_dict() == summary.to_dict()
     np.testing.assert_array_equal(back.solution().q, sol.q)
+
+
+def test_summary_repr_is_short():
+    text = repr(Summary.from_dict(old("both")))
+    assert len(text) < 200 and "m_p = 1.25625 kg" in text and "16 probes" in text

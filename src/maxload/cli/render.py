@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, TextIO
 
@@ -264,7 +263,7 @@ class Progress:
     symbol, unit
         ``"m_p"``, ``"kg"`` for payload searches, ``"t_f"``, ``"s"`` for time searches.
     live
-        Show a rich status line ("probe k solving ... t s") while a probe runs
+        Show a rich status line (spinner, "probe k solving ...", elapsed time) while a probe runs
         (only on a terminal: the probe lines alone otherwise).
     """
 
@@ -274,19 +273,27 @@ class Progress:
         self.unit = unit
         self.live = live
         self.count = 0
-        self._started = time.perf_counter()
-        self._status: Any = None
+        self._bar: Any = None
+        self._task: Any = None
         self._console: Any = None
 
     def start(self, header: str) -> None:
         self._write(header)
-        self._started = time.perf_counter()
         if self.live:
             from rich.console import Console
+            from rich.progress import Progress as Bar
+            from rich.progress import SpinnerColumn, TextColumn, TimeElapsedColumn
 
             self._console = Console(file=self.stream, highlight=False)
-            self._status = self._console.status(self._status_text())
-            self._status.start()
+            self._bar = Bar(
+                SpinnerColumn(),
+                TextColumn("{task.description}"),
+                TimeElapsedColumn(),
+                console=self._console,
+                transient=True,
+            )
+            self._bar.start()
+            self._task = self._bar.add_task(self._status_text(), total=None)
 
     def _status_text(self) -> str:
         return f"probe {self.count + 1:>2}  solving ..."
@@ -313,14 +320,13 @@ class Progress:
             f"  probe {self.count:>2}  {self.symbol} = {probe.value:9.4f} {self.unit}  "
             f"{outcome:<25} {took}  bracket {self.bracket_text(bracket)}"
         )
-        self._started = time.perf_counter()
-        if self._status is not None:
-            self._status.update(self._status_text())
+        if self._bar is not None:  # restart the clock for the next probe
+            self._bar.reset(self._task, description=self._status_text())
 
     def close(self) -> None:
-        if self._status is not None:
-            self._status.stop()
-            self._status = None
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
 
 
 __all__ = [

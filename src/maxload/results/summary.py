@@ -132,6 +132,17 @@ class Summary(Record):
         if self.kind not in KINDS:
             raise ValueError(f"kind: expected one of {KINDS}, got {self.kind!r}")
 
+    def __repr__(self) -> str:
+        parts = [f"{self.kind}: {self.status}", f"task {self.task.name!r}"]
+        if self.payload is not None:
+            parts.append(f"m_p = {self.payload:.6g} kg")
+        if self.final_time is not None:
+            parts.append(f"t_f = {self.final_time:.6g} s")
+        if self.bracket:
+            parts.append(f"bracket [{self.bracket[0]:.6g}, {self.bracket[1]:.6g}]")
+        parts.append(f"{len(self.probes)} probes")
+        return f"Summary({', '.join(parts)})"
+
     @property
     def task_name(self) -> str:
         return self.task.name
