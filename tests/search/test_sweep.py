@@ -71,3 +71,16 @@ def test_ctrl_c_cancels_the_pending_points(task):
     with pytest.raises(KeyboardInterrupt):
         sweep(points_of(task, [0.8, 0.9, 1.0], **RULE), executor=ex)  # type: ignore[arg-type]
     assert ex.futures[0].cancelled() and ex.futures[2].cancelled()
+
+
+def test_a_stopped_worker_refuses_the_points_queued_to_it(task, monkeypatch):
+    """Ctrl-C in a worker between points: the points already queued to it do not start."""
+    import signal
+
+    from maxload.search import sweep as module
+
+    monkeypatch.setattr(module, "_stopped", False)
+    module._on_interrupt(signal.SIGINT, None)  # while idle: only remembered
+    (point,) = points_of(task, [1.0], **RULE)
+    with pytest.raises(KeyboardInterrupt):
+        run_point(point)

@@ -33,6 +33,31 @@ log = logging.getLogger(__name__)
 #: Name of a point's result directory inside the study's: ``tf-<final time>``.
 POINT_DIRECTORY = "tf-{final_time:.6g}"
 
+#: Whether this process is solving a point now, and whether it was told to stop
+#: (see :func:`worker_initializer`).
+_solving = False
+_stopped = False
+
+
+def _on_interrupt(signum: int, frame: Any) -> None:
+    global _stopped
+    _stopped = True
+    if _solving:
+        raise KeyboardInterrupt
+
+
+def worker_initializer() -> None:
+    """Initializer of a worker process: Ctrl-C stops the point it solves, not the worker.
+
+    Ctrl-C on a terminal reaches every process of the foreground group; a worker
+    then abandons its running point and refuses the points already queued to it
+    (the driver cancels the others), but does not die with a traceback while it
+    waits for work.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, _on_interrupt)
+
 
 class PointStore(Protocol):
     """Where :func:`run_point` puts a point's result (picklable: it travels to workers)."""
@@ -188,6 +213,10 @@ def run_point(point: SweepPoint, store: PointStore | None = None) -> SweepRow:
     """
     from maxload.search.payload import max_payload
 
+    global _solving
+    if _stopped:
+        raise KeyboardInterrupt
+    _solving = True
     started = time.perf_counter()
     row = SweepRow(
         final_time=float(point.final_time),
@@ -220,6 +249,8 @@ def run_point(point: SweepPoint, store: PointStore | None = None) -> SweepRow:
         log.debug("sweep point t_f = %g s failed", point.final_time, exc_info=True)
         row.error = f"{type(exc).__name__}: {exc}"
         row.message = row.error
+    finally:
+        _solving = False
     row.time = time.perf_counter() - started
     return row
 
@@ -279,4 +310,5 @@ __all__ = [
     "points_of",
     "run_point",
     "sweep",
+    "worker_initializer",
 ]

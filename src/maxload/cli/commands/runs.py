@@ -30,7 +30,7 @@ from maxload.results.directory import ResultStore, prepare_directory, write_resu
 from maxload.results.names import COMPLETE, INTERRUPTED, RUNNING
 from maxload.results.sections import task_at
 from maxload.results.summary import Summary
-from maxload.search.sweep import SweepRow, points_of, sweep
+from maxload.search.sweep import SweepRow, points_of, sweep, worker_initializer
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
@@ -135,7 +135,11 @@ def _executor(workers: int):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=worker_initializer,
+    )
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
