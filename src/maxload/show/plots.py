@@ -39,6 +39,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from maxload._files import atomic_writer
+from maxload.results.names import FIGURE_FORMATS as FORMATS
+from maxload.results.names import SOLUTION_FIGURES, TIME_STUDY_FIGURE, figure_files
 from maxload.show.motion import arm_positions, as_trajectory, check_task, task_at
 
 if TYPE_CHECKING:
@@ -50,14 +52,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: File formats written by default.
-FORMATS = ("png", "svg")
 #: Resolution of the PNG files [dots per inch].
 PNG_DPI = 150
-#: Figures of one solution, in the order they are written.
-SOLUTION_FIGURES = ("angles", "velocities", "torques", "base_force", "path")
-#: Figure of a time study.
-TIME_STUDY_FIGURE = "payload_vs_final_time"
 #: Fractions of t_f at which the robot is drawn on the path figure [1].
 SNAPSHOT_FRACTIONS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Samples along the path [1].
@@ -70,12 +66,6 @@ FIG_WIDTH, ROW_HEIGHT = 7.0, 2.0
 LEGEND_FONTSIZE = 8
 #: Font size of figure titles [pt].
 TITLE_FONTSIZE = 10
-
-
-def figure_files(formats: Sequence[str] = FORMATS) -> list[str]:
-    """Every file name the figures of a result can have."""
-    stems = (*SOLUTION_FIGURES, TIME_STUDY_FIGURE)
-    return [f"{s}.{ext}" for s in stems for ext in formats]
 
 
 def _figure(**kwargs: Any) -> Figure:
