@@ -57,7 +57,7 @@ OPTIMISATION_LOG = [
     "| no per-node fancy indexing in ReducedDynamics | 0.20 s | 15 s | 23.875 kg | 14.875 kg |",
     "| probes capped at 1000 mesh nodes (feasible solutions need ≤ 400); preallocated "
     "single-point f for verification | 0.20 s | 11–14 s | 23.875 kg | 14.875 kg |",
-    "| robust search (issue 7) becomes the default: retries near the bracket, proofs from "
+    "| the robust search becomes the default: retries near the bracket, proofs from "
     "the direct NLP | 0.17 s | 7.5 s (12 probes) | 23.875 kg | 14.875 kg |",
     "| jac recalls the f that solve_bvp evaluated at the same nodes / midpoints | 0.154 s | "
     "— | 23.875 kg | 14.875 kg |",
@@ -134,11 +134,12 @@ def solve_stats(task, payload, repeats, **kw) -> dict:
     }
 
 
-#: The searches compared (issue 7's plain/robust, issue 5's fewer probes): label, options.
+#: The searches compared (plain and robust Fig. 1, direct bracketing), uncertified: label,
+#: options.  ``max_payload`` certifies by default; the certificate is timed separately.
 SEARCH_VARIANTS = (
-    ("plain Fig. 1", {"robust": False}),
-    ("robust Fig. 1 (default)", {}),
-    ("robust, direct bracketing", {"bracketing": "direct"}),
+    ("plain Fig. 1", {"robust": False, "certify": False}),
+    ("robust Fig. 1", {"certify": False}),
+    ("robust, direct bracketing", {"bracketing": "direct", "certify": False}),
 )
 
 
@@ -391,7 +392,7 @@ def _nothing():
 
 
 def session_ab(repeats: int) -> list[str]:
-    """This session's changes (issue 5), each against its own baseline in the same run."""
+    """Changes to the solver, each against its own baseline in the same run."""
     import dataclasses
 
     import maxload.indirect.bvp as bvp
@@ -425,7 +426,7 @@ def session_ab(repeats: int) -> list[str]:
     off = _setting(bvp, "DIVERGENCE_RESIDUAL", math.inf)
     for name in ("wheeled-2link", "puma-track"):
         task = maxload.load_task(name)
-        for what, kw in (("plain Fig. 1", {"robust": False}), ("robust (default)", {})):
+        for what, kw in (("plain Fig. 1", {"robust": False, "certify": False}), ("robust", {"certify": False})):
             res = ab_variants(
                 lambda task=task, kw=kw: maxload.max_payload(task, **kw),
                 {"off": off, "on": _nothing},
@@ -435,7 +436,7 @@ def session_ab(repeats: int) -> list[str]:
     # 1b. the end-game split against solve_bvp's one node per bad interval
     for name in ("wheeled-2link", "puma-track"):
         task = maxload.load_task(name)
-        for what, kw in (("plain Fig. 1", {"robust": False}), ("robust (default)", {})):
+        for what, kw in (("plain Fig. 1", {"robust": False, "certify": False}), ("robust", {"certify": False})):
             res = ab_variants(
                 lambda task=task, kw=kw: maxload.max_payload(task, **kw),
                 {"off": _setting(bvp, "TAIL_INTERVALS", 0), "on": _nothing},
@@ -487,7 +488,7 @@ def session_ab(repeats: int) -> list[str]:
         t60 = dataclasses.replace(task, solver=dataclasses.replace(task.solver, warm_nodes=60))
         holder = types.SimpleNamespace(task=task)
         res = ab_variants(
-            lambda holder=holder: maxload.max_payload(holder.task, robust=False),
+            lambda holder=holder: maxload.max_payload(holder.task, robust=False, certify=False),
             {"60": _setting(holder, "task", t60), "30": _nothing},
             repeats,
         )
@@ -533,7 +534,7 @@ def main(argv: list[str] | None = None) -> int:
 
         for name in ("wheeled-2link", "puma-track"):
             task = maxload.load_task(name)
-            t_ind, r_ind = median_time(lambda task=task: maxload.max_payload(task), 1)
+            t_ind, r_ind = median_time(lambda task=task: maxload.max_payload(task, certify=False), 1)
             t_dir, r_dir = median_time(lambda task=task: max_payload_direct(task, nodes=100), rep)
             direct[name] = (t_ind, r_ind.payload, t_dir, r_dir.payload, r_dir.iterations)
 
@@ -681,7 +682,7 @@ def main(argv: list[str] | None = None) -> int:
             f"| {n} | {1e3 * t:.1f} ms | {1e6 * t / n:.1f} µs | {1e3 * tc:.1f} ms | "
             f"{1e6 * tc / n:.1f} µs | {t / tc:.2f} |"
         )
-    # ---- where the issue's targets stand
+    # ---- where the speed targets stand
     solve_t = rows["case1 solve, analytic fun_jac"]["time"]
     per_node = [t / n for n, t in mesh.items()]
     linear = max(per_node) / min(per_node)

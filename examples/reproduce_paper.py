@@ -43,7 +43,7 @@ PAPER = {
 
 def run_search(task) -> dict:
     t0 = time.perf_counter()
-    res = maxload.max_payload(task)
+    res = maxload.max_payload(task, certify=False)
     wall = time.perf_counter() - t0
     sols = [p for p in res.history]
     return {
@@ -85,7 +85,7 @@ def single_link_section() -> list[str]:
     tf = task.final_time
     closed = u_max * tf**2 / (4 * dth) - i_link
     t0 = time.perf_counter()
-    res = maxload.max_payload(task)
+    res = maxload.max_payload(task, certify=False)
     t_mp = time.perf_counter() - t0
     payload = 1.0
     t_star = 2 * math.sqrt((i_link + payload) * dth / u_max)

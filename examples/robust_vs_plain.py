@@ -35,7 +35,7 @@ DEFAULT_TASKS = ("wheeled-3link-strong", "wheeled-2link", "puma-track")
 
 #: The searches compared: label, max_payload keyword arguments.
 SEARCHES = (
-    ("plain Fig. 1", {"robust": False}),
+    ("plain Fig. 1", {"robust": False, "certify": False}),
     ("robust, certified", {"certify": True}),
     ("robust, direct bracketing, certified", {"certify": True, "bracketing": "direct"}),
 )

@@ -55,7 +55,7 @@ def case2() -> maxload.Task:
 
 @pytest.fixture(scope="module")
 def case1_indirect(case1: maxload.Task) -> maxload.PayloadResult:
-    res = maxload.max_payload(case1)
+    res = maxload.max_payload(case1, certify=False)
     assert res.success
     return res
 
