@@ -78,6 +78,15 @@ def check_payload(mass: object) -> float:
     return m
 
 
+#: Two final times closer than this are the same [s] (one tolerance for the package).
+TIME_MATCH = 1e-12
+
+
+def same_time(a: float, b: float) -> bool:
+    """Whether two final times are equal within :data:`TIME_MATCH` [s]."""
+    return abs(float(a) - float(b)) <= TIME_MATCH
+
+
 #: Smallest accuracy e of the payload search [kg]: finer brackets than this are below
 #: the solver's own resolution, and the trial payloads are kept to 10 decimals.
 ACCURACY_MIN_KG = 1e-6
@@ -310,6 +319,7 @@ __all__ = [
     "ACCURACY_MIN_KG",
     "ACCURACY_MIN_S",
     "DIAGONAL_R_REASON",
+    "TIME_MATCH",
     "TableReader",
     "check_payload",
     "check_search_steps",
@@ -319,5 +329,6 @@ __all__ = [
     "finite_vector",
     "float_vector",
     "is_diagonal",
+    "same_time",
     "short_repr",
 ]

@@ -58,6 +58,7 @@ from maxload._checks import (
     TableReader,
     check_search_steps,
     is_diagonal,
+    same_time,
 )
 from maxload.base_motion import (
     BaseMotion,
@@ -535,6 +536,16 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
         return DifferentialDrive(start, end, final_time, offset=offset, heading=heading)
     except InvalidValueError as exc:  # pragma: no cover - the ranges above exclude it
         raise TaskError("base_motion", str(exc), bt.source) from None
+
+
+def task_at(task: Task, final_time: float) -> Task:
+    """The task itself, or a copy re-timed to ``final_time`` [s] when that differs.
+
+    Final times within :data:`~maxload._checks.TIME_MATCH` are the same.
+    """
+    if same_time(task.final_time, final_time):
+        return task
+    return task.with_final_time(float(final_time))
 
 
 def _printable(reader: TableReader, key: str, default: str, limit: int) -> str:

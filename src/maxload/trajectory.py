@@ -18,8 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
-#: Two final times closer than this are the same [s] (one tolerance for the package).
-TIME_MATCH = 1e-12
+from maxload._checks import TIME_MATCH, same_time
 
 
 class Trajectory(ABC):
@@ -83,11 +82,6 @@ class Trajectory(ABC):
     def __call__(self, t: float | np.ndarray) -> np.ndarray:
         """The arm state x = [q, v] at times t (see :meth:`state`)."""
         return self.state(t)
-
-
-def same_time(a: float, b: float) -> bool:
-    """Whether two final times are equal within :data:`TIME_MATCH` [s]."""
-    return abs(float(a) - float(b)) <= TIME_MATCH
 
 
 def short_repr(traj: Trajectory, fields: tuple[str, ...]) -> str:

@@ -29,7 +29,7 @@ from maxload.results.names import (
     PROBES_FILE,
     SUMMARY_FILE,
 )
-from maxload.trajectory import same_time
+from maxload.task import task_at
 
 if TYPE_CHECKING:
     from maxload.direct.nlp import DirectResult
@@ -61,13 +61,6 @@ def finite(x: float | None) -> float | None:
         return None
     x = float(x)
     return x if math.isfinite(x) else None
-
-
-def task_at(task: Task, final_time: float) -> Task:
-    """The task itself, or a copy re-timed to ``final_time`` [s] when that differs."""
-    if not same_time(task.final_time, final_time):
-        return task.with_final_time(float(final_time))
-    return task
 
 
 # ------------------------------------------------------------------ probes

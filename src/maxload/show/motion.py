@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from maxload.errors import InvalidValueError
-from maxload.trajectory import same_time
+from maxload.task import task_at
 
 if TYPE_CHECKING:
     from maxload.task import Task
@@ -107,13 +107,6 @@ def check_task(traj: Trajectory, task: Task | None) -> Task:
             f"a task whose arm has {m} joints like the result (it has {task.robot.n_arm})",
         )
     return task
-
-
-def task_at(task: Task, final_time: float) -> Task:
-    """The task itself, or a copy re-timed to ``final_time`` [s] when that differs."""
-    if same_time(task.final_time, final_time):
-        return task
-    return task.with_final_time(float(final_time))
 
 
 def positive(name: str, value: object) -> float:
