@@ -304,7 +304,7 @@ def check_urdf_tree(
     roots = [name for name in links if name not in parent_of]
     if len(roots) != 1:
         what = "no root link (the joints form a loop)" if not roots else f"several roots {roots}"
-        raise RobotFileError(f"{source}: {what}; expected one tree of links")
+        raise RobotFileError(f"{source}: {what}; expected one root (one tree of links)")
     reached, stack = {roots[0]}, [roots[0]]
     while stack:
         for child in children.get(stack.pop(), []):
