@@ -160,3 +160,11 @@ def test_the_walker_sees_function_level_imports(tmp_path):
     fake.write_text(text)
     assert "maxload.cli" in _imports(fake, "maxload.verification")
     assert path.exists()
+
+
+def test_public_api_and_typing_marker():
+    import maxload
+
+    for name in ("max_payload_direct", "load_result", "SavedResult", "Trajectory", "verify_direct"):
+        assert name in maxload.__all__ and hasattr(maxload, name), name
+    assert (SRC / "py.typed").is_file()

@@ -35,6 +35,7 @@ from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
 from maxload.results import SavedResult, load_result
 from maxload.search.payload import MinTimeResult, PayloadResult, diagnose, max_payload, min_time
 from maxload.task import Task, bundled_tasks, load_task
+from maxload.trajectory import Trajectory
 from maxload.verification import DirectVerification, Verification, verify, verify_direct
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
@@ -60,6 +61,7 @@ __all__ = [
     "SingularConfigurationError",
     "TPBVPResult",
     "Task",
+    "Trajectory",
     "TaskError",
     "UnknownNameError",
     "Verification",
