@@ -426,7 +426,10 @@ def session_ab(repeats: int) -> list[str]:
     off = _setting(bvp, "DIVERGENCE_RESIDUAL", math.inf)
     for name in ("wheeled-2link", "puma-track"):
         task = maxload.load_task(name)
-        for what, kw in (("plain Fig. 1", {"robust": False, "certify": False}), ("robust", {"certify": False})):
+        for what, kw in (
+            ("plain Fig. 1", {"robust": False, "certify": False}),
+            ("robust", {"certify": False}),
+        ):
             res = ab_variants(
                 lambda task=task, kw=kw: maxload.max_payload(task, **kw),
                 {"off": off, "on": _nothing},
@@ -436,7 +439,10 @@ def session_ab(repeats: int) -> list[str]:
     # 1b. the end-game split against solve_bvp's one node per bad interval
     for name in ("wheeled-2link", "puma-track"):
         task = maxload.load_task(name)
-        for what, kw in (("plain Fig. 1", {"robust": False, "certify": False}), ("robust", {"certify": False})):
+        for what, kw in (
+            ("plain Fig. 1", {"robust": False, "certify": False}),
+            ("robust", {"certify": False}),
+        ):
             res = ab_variants(
                 lambda task=task, kw=kw: maxload.max_payload(task, **kw),
                 {"off": _setting(bvp, "TAIL_INTERVALS", 0), "on": _nothing},
@@ -534,7 +540,9 @@ def main(argv: list[str] | None = None) -> int:
 
         for name in ("wheeled-2link", "puma-track"):
             task = maxload.load_task(name)
-            t_ind, r_ind = median_time(lambda task=task: maxload.max_payload(task, certify=False), 1)
+            t_ind, r_ind = median_time(
+                lambda task=task: maxload.max_payload(task, certify=False), 1
+            )
             t_dir, r_dir = median_time(lambda task=task: max_payload_direct(task, nodes=100), rep)
             direct[name] = (t_ind, r_ind.payload, t_dir, r_dir.payload, r_dir.iterations)
 
