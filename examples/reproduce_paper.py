@@ -193,7 +193,7 @@ def case_rows(name: str, task, run: dict) -> list[str]:
     res = run["result"]
     paper, paper_time = PAPER.get(name, ("—", "—"))
     if res.success:
-        ours = f"{res.payload:.3g} kg, bracket [{res.bracket[0]:.4g}, {res.bracket[1]:.4g}]"
+        ours = f"{res.payload:.4g} kg, bracket [{res.bracket[0]:.4g}, {res.bracket[1]:.4g}]"
         ver = res.verification
         check = (
             f"final error {ver.final_error:.1e}, bounds {ver.bound_violation:.0e} "
