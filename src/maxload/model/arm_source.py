@@ -123,7 +123,8 @@ def _erd_source(name: str) -> ArmSource:
             f"example-robot-data robot {name!r}: {subpath} not found in the installed data"
         ) from None
     path = robots_dir / subpath
-    text = read_urdf_text(path)
+    # curated models: impossible inertias of decorative links are repaired when mounting
+    text = read_urdf_text(path, inertia_check="accept")
     return ArmSource(
         text, f"example-robot-data {name!r}", path.parent, name, [robots_dir.parent.parent]
     )
@@ -312,6 +313,39 @@ def _resolve_mesh(fname: str, source: ArmSource) -> Path | None:
         if c.is_file():
             return c.resolve()
     return None
+
+
+#: Slack of the inertia repair, relative to the tensor's trace [1] (as the URDF check's).
+REPAIR_TOLERANCE = 1e-6
+
+
+def repair_inertias(robot: yourdfpy.Robot, label: str) -> list[str]:
+    """Make every inertia tensor one a rigid body can have; return the links changed.
+
+    Negative principal moments become zero and a moment larger than the sum
+    of the other two is lowered to that sum (the triangle inequality), in the
+    tensor's principal axes.  Curated models carry such tensors on decorative
+    links (antennas, sensor mounts); each repair is logged.
+    """
+    import numpy as np
+
+    changed = []
+    for link in robot.links:
+        inertial = link.inertial
+        if inertial is None or inertial.inertia is None:
+            continue
+        tensor = np.asarray(inertial.inertia, dtype=float)
+        moments, axes = np.linalg.eigh(0.5 * (tensor + tensor.T))
+        slack = REPAIR_TOLERANCE * max(float(np.sum(np.abs(moments))), 1e-300)
+        fixed = np.maximum(moments, 0.0)
+        fixed[2] = min(fixed[2], fixed[0] + fixed[1])
+        if np.all(np.abs(fixed - moments) <= slack):
+            continue
+        inertial.inertia = axes @ np.diag(fixed) @ axes.T
+        changed.append(link.name)
+    if changed:
+        log.warning("%s: inertia tensors made physical for links %s", label, changed)
+    return changed
 
 
 def fix_meshes(robot: yourdfpy.Robot, source: ArmSource) -> None:

@@ -51,8 +51,10 @@ from maxload.model.arm_source import (
     parse_urdf,
     prepare_joints,
     rename_clashes,
+    repair_inertias,
     resolve_arm,
 )
+from maxload.model.mobile import MIN_REFLECTED_INERTIA, has_own_base, select_arm
 from maxload.model.mount_base import (
     BASE_EFFORT,
     BASE_RGBA,
@@ -62,6 +64,7 @@ from maxload.model.mount_base import (
     box_inertia,
     build_base,
     transform,
+    with_armature,
     write_xml,
 )
 from maxload.model.robot import Robot
@@ -98,6 +101,8 @@ def mount(
     package_dirs: Sequence[str | Path] = (),
     save_to: str | Path | None = None,
     name: str | None = None,
+    side: str | None = None,
+    armature: float | None = None,
 ) -> Robot:
     """Build a mobile manipulator from an arm URDF and one of our bases.
 
@@ -153,6 +158,25 @@ def mount(
         it replaces, or 0o666 minus the umask).
     name
         Robot name; default ``"<arm>_<base>"``, e.g. ``"ur5_track"``.
+    side
+        For a robot with its own base and two arms (PR2, TIAGo Pro, TIAGo
+        dual): ``"left"`` or ``"right"``; refused without it (see below).
+    armature
+        Reflected motor inertia given to every arm joint [kg·m² or kg], written
+        into the URDF as ``<dynamics armature>`` (Pinocchio's armature).
+        Default: :data:`~maxload.model.mobile.MIN_REFLECTED_INERTIA` for a
+        robot with its own base, none otherwise.
+
+    A robot that already has a mobile base (a known mobile manipulator of
+    example-robot-data such as ``"tiago"``, ``"tiago_pro"``, ``"pr2"``, or any
+    URDF with wheel or caster joints) keeps its base links and their masses,
+    and our virtual base joints replace its wheels: the arm is the chain of
+    moving joints from the root to the payload frame (the arm's tool frame by
+    default, ``arm_tool_link`` on TIAGo) less torso, head and wheels, and every
+    other joint (wheels, casters, torso, head, fingers, the other arm) is
+    locked at its neutral value; ``base_mass`` and ``base_size`` are not used.
+    What was locked and chosen is logged and kept in :attr:`Robot.metadata`
+    and in the URDF's comment (:mod:`maxload.model.mobile`).
 
     Returns
     -------
@@ -211,10 +235,34 @@ def mount(
     label = name or f"{arm_name}_{base}"
 
     root = check_tree(urdf_robot, source.label)
-    defaults = named_defaults(source.erd_name)
-    locked = locked_joints(urdf_robot, lock_joints, defaults)
-    frame = payload_frame or default_payload_frame(urdf_robot, root, locked, defaults)
+    own_base = has_own_base(urdf_robot, source.erd_name)
+    choice = None
+    if own_base:
+        choice = select_arm(
+            urdf_robot,
+            root,
+            source.erd_name,
+            source.label,
+            side=side,
+            payload_frame=payload_frame,
+            lock_joints=lock_joints,
+        )
+        locked = set(choice.locked)
+        frame = choice.payload_frame
+        if armature is None:
+            armature = MIN_REFLECTED_INERTIA
+    else:
+        if side is not None:
+            raise InvalidValueError("side", side, f"no side: {source.label} has one arm")
+        defaults = named_defaults(source.erd_name)
+        locked = locked_joints(urdf_robot, lock_joints, defaults)
+        frame = payload_frame or default_payload_frame(urdf_robot, root, locked, defaults)
+    if armature is not None:
+        armature = finite_scalar("armature", armature, "a reflected inertia ≥ 0 [kg·m²]")
+        if armature < 0.0:
+            raise InvalidValueError("armature", armature, "a reflected inertia ≥ 0 [kg·m²]")
     prepare_joints(urdf_robot, locked, source.label)
+    repaired = repair_inertias(urdf_robot, source.label)
     if not any(j.type in ("revolute", "prismatic") for j in urdf_robot.joints):
         raise RobotFileError(
             f"{source.label}: the arm has no moving joints"
@@ -222,7 +270,7 @@ def mount(
         )
     fix_meshes(urdf_robot, source)
 
-    base_links, base_joints = build_base(base, mass, size, back, axis)
+    base_links, base_joints = build_base(base, mass, size, back, axis, body=not own_base)
     ours = {lk.name for lk in base_links} | {j.name for j in base_joints} | {MOUNT_JOINT}
     renames = rename_clashes(urdf_robot, ours)
     root = renames.get(root, root)
@@ -251,9 +299,13 @@ def mount(
             f"{frame!r}; base mass {mass:g} kg, box {size[0]:g} x {size[1]:g} x {size[2]:g} m"
             + (f", centre of mass {back:g} m behind F" if base == "planar" else "")
             + (f"; locked joints {', '.join(sorted(locked))}" if locked else "")
+            + (f"; armature {armature:g} on every arm joint" if armature else "")
             + ". "
         ),
     )
+    arm_joints = [j.name for j in urdf_robot.joints if j.type in ("revolute", "prismatic")]
+    if armature:
+        xml = with_armature(xml, arm_joints, armature)
     robot = Robot.from_urdf_string(
         xml,
         payload_frame=frame,
@@ -262,6 +314,26 @@ def mount(
         urdf_path=target,
         source=f"mount({source.label}, base={base!r})",
     )
+    robot.metadata = {
+        "source": source.label,
+        "base": base,
+        "own_base": own_base,
+        "payload_frame": frame,
+        "side": None if choice is None else choice.side,
+        "locked": sorted(locked),
+        "arm_joints": list(robot.arm_joints),
+        "armature": armature or 0.0,
+        "repaired_inertias": repaired,
+    }
+    if own_base:
+        log.info(
+            "%s has its own base: arm %s (payload frame %r), locked %d joints at neutral: %s",
+            source.label,
+            list(robot.arm_joints),
+            frame,
+            len(locked),
+            ", ".join(sorted(locked)),
+        )
     if target is not None:
         _write_urdf(target, xml)
         log.info("wrote mounted URDF %s", target)

@@ -8,6 +8,7 @@ turns the combined yourdfpy robot into URDF text.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -54,10 +55,16 @@ def box_inertia(mass: float, size: Sequence[float]) -> np.ndarray:
 
 
 def build_base(
-    base: str, mass: float, size: np.ndarray, offset: float, axis: np.ndarray
+    base: str, mass: float, size: np.ndarray, offset: float, axis: np.ndarray, body: bool = True
 ) -> tuple[list[Any], list[Any]]:
-    """Links (root first, base body last) and joints of a base."""
+    """Links (root first, base body last) and joints of a base.
+
+    ``body=False``: the last link is massless and bare (the robot brings its own
+    base links, which hang from it).
+    """
     import yourdfpy
+
+    make_body = body
 
     def prismatic(name: str, parent: str, child: str, direction: Sequence[float]) -> Any:
         return yourdfpy.Joint(
@@ -76,6 +83,8 @@ def build_base(
         )
 
     def body(name: str, centre: Sequence[float]) -> Any:
+        if not make_body:
+            return yourdfpy.Link(name=name)
         origin = transform(centre, (0.0, 0.0, 0.0))
         return yourdfpy.Link(
             name=name,
@@ -127,6 +136,32 @@ def build_base(
 
 
 # --------------------------------------------------------------------------- writing
+def with_armature(xml: str, joints: Sequence[str], armature: float) -> str:
+    """URDF text with ``<dynamics armature="...">`` on the named joints.
+
+    urdfdom needs damping and friction in a ``<dynamics>`` element; zeros are
+    written where the joint has none.  See :mod:`maxload.model.mobile`.
+    """
+    import xml.etree.ElementTree as ET
+
+    comments = re.findall(r"<!--.*?-->", xml, flags=re.S)
+    root = ET.fromstring(xml.encode("utf-8"))
+    wanted = set(joints)
+    for joint in root.findall("joint"):
+        if joint.get("name") not in wanted:
+            continue
+        dyn = joint.find("dynamics")
+        if dyn is None:
+            dyn = ET.SubElement(joint, "dynamics")
+        dyn.set("damping", dyn.get("damping", "0"))
+        dyn.set("friction", dyn.get("friction", "0"))
+        dyn.set("armature", repr(float(armature)))
+    ET.indent(root)
+    body = ET.tostring(root, encoding="unicode")
+    head = '<?xml version="1.0"?>\n' + "".join(c + "\n" for c in comments[:1])
+    return head + body + "\n"
+
+
 def write_xml(robot: yourdfpy.Robot, comment: str) -> str:
     """URDF text of a yourdfpy robot (mesh names written as they are)."""
     import yourdfpy

@@ -22,6 +22,7 @@ from maxload.errors import InvalidValueError, RobotFileError, UnknownNameError
 from maxload.model.urdf_checks import (
     build_pinocchio_model,
     check_urdf_xml,
+    joint_armatures,
     read_urdf_text,
 )
 
@@ -135,6 +136,8 @@ class Robot:
         self._payload_placement = frame.placement.copy()
         self._original_inertia = model.inertias[self.payload_joint_id].copy()
         self.payload = 0.0
+        #: How the robot was made (``maxload.mount`` records what it locked and chose).
+        self.metadata: dict = {}
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -195,6 +198,14 @@ class Robot:
         """
         xml = check_urdf_xml(xml, source=source, inertia_check=inertia_check)
         model = build_pinocchio_model(xml, source)
+        armature = joint_armatures(xml)
+        if armature:
+            values = np.array(model.armature, dtype=float)
+            for joint, value in armature.items():
+                if model.existJointName(joint):
+                    jm = model.joints[model.getJointId(joint)]
+                    values[jm.idx_v : jm.idx_v + jm.nv] = value
+            model.armature = values
         return cls(
             model,
             payload_frame=payload_frame,
@@ -368,6 +379,7 @@ class Robot:
             name=self.name,
         )
         other._original_inertia = self._original_inertia.copy()
+        other.metadata = dict(self.metadata)
         return other
 
     def copy(self) -> Robot:

@@ -64,7 +64,7 @@ JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "plan
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 
 
-def read_urdf_text(path: str | Path) -> str:
+def read_urdf_text(path: str | Path, inertia_check: str = "strict") -> str:
     """Read and sanity-check a URDF file before any parser sees it.
 
     Parameters
@@ -103,7 +103,7 @@ def read_urdf_text(path: str | Path) -> str:
         raw = p.read_bytes()
     except OSError as exc:
         raise RobotFileError(f"cannot read URDF file {p}: {exc.strerror or exc}") from None
-    return check_urdf_xml(raw, source=str(p))
+    return check_urdf_xml(raw, source=str(p), inertia_check=inertia_check)
 
 
 def check_urdf_xml(
@@ -165,13 +165,14 @@ def _check_origin(element: ET.Element, where: str) -> None:
 
 
 #: What :func:`check_urdf_tree` does with a physically impossible inertia tensor.
-INERTIA_CHECKS = ("strict", "warn")
+INERTIA_CHECKS = ("strict", "warn", "accept")
 
 
 def _impossible(message: str, inertia_check: str) -> None:
     if inertia_check == "strict":
         raise RobotFileError(message)
-    log.warning("%s (accepted: inertia_check=%r)", message, inertia_check)
+    level = logging.WARNING if inertia_check == "warn" else logging.DEBUG
+    log.log(level, "%s (accepted: inertia_check=%r)", message, inertia_check)
 
 
 def _check_inertial(link: ET.Element, where: str, inertia_check: str) -> None:
@@ -225,6 +226,10 @@ def _check_joint(joint: ET.Element, where: str) -> None:
         )
         if float(np.linalg.norm(axis)) < MIN_AXIS_NORM:
             raise RobotFileError(f"{where} <axis xyz>: a zero vector, expected a direction")
+    dynamics = joint.find("dynamics")
+    if dynamics is not None and dynamics.get("armature") is not None:
+        if _number(dynamics.get("armature"), f"{where} <dynamics armature>") < 0.0:
+            raise RobotFileError(f"{where} <dynamics armature>: expected ≥ 0")
     limit = joint.find("limit")
     if limit is not None:
         lower = _number(limit.get("lower"), f"{where} <limit lower>", default=0.0)
@@ -253,7 +258,9 @@ def check_urdf_tree(
         ``"strict"``: an inertia tensor that is not positive semidefinite or
         breaks the triangle inequality is an error; ``"warn"``: it is logged
         as a warning (for curated third-party models whose decorative links,
-        such as antennas and sensor mounts, carry such tensors).  Negative
+        such as antennas and sensor mounts, carry such tensors); ``"accept"``:
+        logged at debug level (for a reader that repairs them next, as
+        :func:`maxload.mount` does).  Negative
         masses and negative moments are errors either way.
 
     Raises
@@ -319,6 +326,21 @@ def check_urdf_tree(
         )
 
 
+def joint_armatures(xml: str) -> dict[str, float]:
+    """``<dynamics armature="...">`` of each joint of checked URDF text [kg·m² or kg].
+
+    URDF has no rotor-inertia element; maxload writes the reflected inertia of
+    a joint's motor there (:mod:`maxload.model.mobile`) and gives it to
+    Pinocchio as the model's armature.
+    """
+    out = {}
+    for joint in ET.fromstring(xml.encode("utf-8")).findall("joint"):
+        dynamics = joint.find("dynamics")
+        if dynamics is not None and dynamics.get("armature") is not None:
+            out[joint.get("name", "")] = float(dynamics.get("armature"))
+    return out
+
+
 @contextlib.contextmanager
 def _captured_stderr() -> Iterator[list[str]]:
     """Send the process's file descriptor 2 to a temporary file for the block.
@@ -374,5 +396,6 @@ __all__ = [
     "build_pinocchio_model",
     "check_urdf_tree",
     "check_urdf_xml",
+    "joint_armatures",
     "read_urdf_text",
 ]
