@@ -114,12 +114,19 @@ def test_name_clashes_are_renamed() -> None:
     assert r.n_arm == 6
 
 
-def test_meshes_are_absolute_paths(ur5_track: Robot) -> None:
+def test_meshes_resolve_from_anywhere_as_package_paths(ur5_track: Robot) -> None:
+    """Mesh names are package:// paths into example-robot-data (no path of this machine),
+    and each resolves to an existing file through mesh_package_dirs()."""
+    from maxload.model.arm_source import mesh_package_dirs
+
     root = ET.fromstring(ur5_track.urdf_xml.encode())
     names = [m.get("filename") for m in root.iter("mesh")]
     assert names
+    dirs = mesh_package_dirs()
     for fname in names:
-        assert Path(fname).is_absolute() and Path(fname).is_file(), fname
+        assert fname.startswith("package://example-robot-data/"), fname
+        rel = fname[len("package://") :]
+        assert any((d / rel).is_file() for d in dirs), fname
 
 
 # --------------------------------------------------------------------------- saving, payload

@@ -348,8 +348,33 @@ def repair_inertias(robot: yourdfpy.Robot, label: str) -> list[str]:
     return changed
 
 
+def mesh_package_dirs() -> list[Path]:
+    """Directories that resolve ``package://`` mesh names written by :func:`maxload.mount`."""
+    return _erd_package_dirs()
+
+
+def _portable_name(found: Path, source: ArmSource) -> str:
+    """``package://PKG/...`` when the mesh lies in example-robot-data, else its absolute path.
+
+    Package directories given by the caller stay absolute paths: a later reader
+    of the URDF does not know them.
+    """
+    for d in mesh_package_dirs():
+        try:
+            rel = found.relative_to(Path(d).resolve())
+        except ValueError:
+            continue
+        return "package://" + rel.as_posix()
+    return str(found)
+
+
 def fix_meshes(robot: yourdfpy.Robot, source: ArmSource) -> None:
-    """Rewrite mesh names to absolute paths; drop geometry whose mesh is not found."""
+    """Rewrite mesh names so the written URDF works anywhere; drop geometry whose mesh is lost.
+
+    A mesh inside example-robot-data is written as ``package://PKG/...``, which
+    :func:`mesh_package_dirs` resolves wherever that package is installed; any
+    other mesh as its absolute path.
+    """
     missing: set[str] = set()
     cache: dict[str, Path | None] = {}
     for lk in robot.links:
@@ -366,7 +391,7 @@ def fix_meshes(robot: yourdfpy.Robot, source: ArmSource) -> None:
                 if found is None:
                     missing.add(mesh.filename)
                     continue
-                mesh.filename = str(found)
+                mesh.filename = _portable_name(found, source)
                 kept.append(item)
             setattr(lk, attr, kept)
     if missing:

@@ -141,10 +141,17 @@ def build_scene(
     model = robot.model
     gmodel = pin.GeometryModel()
     try:
+        from maxload.model.arm_source import mesh_package_dirs
+
+        dirs = [str(d) for d in mesh_package_dirs()]
         if robot.urdf_xml:
-            gmodel = pin.buildGeomFromUrdfString(model, robot.urdf_xml, pin.GeometryType.VISUAL)
+            gmodel = pin.buildGeomFromUrdfString(
+                model, robot.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs
+            )
         elif robot.urdf_path is not None:
-            gmodel = pin.buildGeomFromUrdf(model, str(robot.urdf_path), pin.GeometryType.VISUAL)
+            gmodel = pin.buildGeomFromUrdf(
+                model, str(robot.urdf_path), pin.GeometryType.VISUAL, package_dirs=dirs
+            )
         else:
             log.warning("robot %s has no URDF: drawing the payload and tool path only", robot.name)
     except (RuntimeError, ValueError) as exc:  # e.g. a mesh file that cannot be found
