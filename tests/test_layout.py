@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("model",),
     ("base_motion",),
     ("dynamics",),
-    ("task", "tasks", "boundary"),
+    ("task", "tasks", "boundary", "task_robot"),
     ("trajectory",),
     ("indirect",),
     ("direct",),

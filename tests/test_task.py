@@ -746,3 +746,31 @@ def test_task_names_used_as_paths_stay_inside(name, path_name) -> None:
     assert task.name == name
     assert task.path_name == path_name
     assert "/" not in task.path_name and task.path_name not in (".", "..")
+
+
+@pytest.mark.parametrize(
+    ("name", "arm", "n_base"),
+    [("ur5-track-gravity", 6, 1), ("panda-planar-gravity", 7, 3), ("tiago-planar-gravity", 7, 3)],
+)
+def test_real_robot_tasks_mount_their_robot(name, arm, n_base) -> None:
+    """The real-robot tasks: a robot mounted at load time, motors from its URDF, gravity."""
+    task = load_task(name)
+    robot = task.robot
+    assert (robot.n_arm, robot.n_base) == (arm, n_base)
+    assert task.actuator_sources == ("urdf",) * arm
+    np.testing.assert_array_equal(task.actuators.k1, robot.model.effortLimit[robot.arm_v])
+    np.testing.assert_allclose(robot.gravity_vector, [0.0, 0.0, -9.81])
+    lo = robot.model.lowerPositionLimit[robot.arm_q]
+    up = robot.model.upperPositionLimit[robot.arm_q]
+    for x in (task.x0, task.xf):
+        assert np.all(lo <= x[:arm]) and np.all(x[:arm] <= up)
+
+
+def test_robot_mount_table_errors() -> None:
+    doc = tomllib.loads(CASE1_TEXT)
+    doc["robot"] = {"mount": "ur5", "base": "track", "base_joints": ["track"]}
+    expect_task_error("robot.base_joints", doc=doc)
+    doc["robot"] = {"name": "wheeled-2link", "base": "track"}
+    expect_task_error("robot.base", doc=doc)
+    doc["robot"] = {"mount": "ur5", "name": "wheeled-2link"}
+    expect_task_error("robot.name", doc=doc)

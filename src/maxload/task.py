@@ -17,7 +17,7 @@ Example (the bundled ``wheeled-2link`` task)::
     name = "wheeled-2link"
     final_time = 1.9
     [robot]
-    name = "wheeled-2link"
+    name = "wheeled-2link"      # or urdf = "path", or mount = "ur5" with base = "track"
     [base_motion]
     type = "differential-drive"
     start = [0.75, 0.2]
@@ -68,9 +68,10 @@ from maxload.base_motion import (
     full_configuration,
 )
 from maxload.boundary import read_boundary
-from maxload.errors import InvalidValueError, MaxloadError, TaskError, UnknownNameError
+from maxload.errors import InvalidValueError, TaskError, UnknownNameError
 from maxload.model.actuators import DCMotorBounds, bounds_from_table
-from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
+from maxload.model.robot import Robot
+from maxload.task_robot import read_robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 #: Admissible final times [s].
@@ -340,42 +341,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
 
     # robot
     rt = top.table_of("robot", required=True)
-    rt.check_unknown({"name", "urdf", "payload_frame", "base_joints", "gravity"})
-    gravity = rt.vector("gravity", 3, default=[0.0, 0.0, -9.81], max_abs=MAX_COORDINATE)
-    rname = rt.string("name", None)
-    urdf = rt.string("urdf", None)
-    if (rname is None) == (urdf is None):
-        raise rt.err("name", "give exactly one of robot.name (bundled) or robot.urdf (a path)")
-    try:
-        if rname is not None:
-            if rname not in BUNDLED_ROBOTS:
-                raise UnknownNameError("robot", rname, BUNDLED_ROBOTS)
-            robot = load_robot(rname)
-            if rt.has("payload_frame") or rt.has("base_joints"):
-                frame = rt.string("payload_frame", robot.payload_frame)
-                bj = rt.get("base_joints", list(robot.base_joints))
-                robot = Robot(
-                    robot.model,
-                    payload_frame=frame,
-                    base_joints=_names(rt, bj),
-                    urdf_xml=robot.urdf_xml,
-                    urdf_path=robot.urdf_path,
-                    name=rname,
-                )
-        else:
-            path = Path(urdf)
-            if not path.is_absolute() and base_dir is not None:
-                path = base_dir / path
-            robot = Robot.from_urdf(
-                path,
-                payload_frame=rt.string("payload_frame", "tool"),
-                base_joints=_names(rt, rt.get("base_joints", [])),
-            )
-    except TaskError:
-        raise
-    except MaxloadError as exc:
-        raise TaskError("robot", str(exc), source) from None
-    robot.set_gravity(gravity)
+    robot = read_robot(rt, source, base_dir)
     m = robot.n_arm
 
     # base motion
@@ -487,12 +453,6 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         document=copy.deepcopy(doc),
         tool_points=tool_points,
     )
-
-
-def _names(reader: TableReader, val: Any) -> list[str]:
-    if not isinstance(val, list) or not all(isinstance(x, str) for x in val):
-        raise reader.err("base_joints", f"expected a list of joint names, got {val!r}")
-    return val
 
 
 def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> BaseMotion:
