@@ -5,11 +5,15 @@ Hermite–Simpson collocation (variables, constraints, derivatives);
 :mod:`~maxload.direct.solve` solves it with IPOPT through CasADi
 (:func:`~maxload.direct.solve.max_payload_direct`, :class:`~maxload.direct.solve.DirectResult`);
 :mod:`~maxload.direct.nlp` re-exports both under the former module name;
-:mod:`~maxload.direct.warm_start` turns a direct solution into a TPBVP guess.
+:mod:`~maxload.direct.warm_start` turns a direct solution into a TPBVP guess;
+:mod:`~maxload.direct.min_cost` minimises Eq. 26 at a fixed payload
+(:func:`~maxload.direct.min_cost.solve_min_cost`) and estimates the costates from the
+multipliers.
 """
 
+from maxload.direct.min_cost import MinCostResult, solve_min_cost
 from maxload.direct.solve import DIRECT_TOLERANCE, HESSIANS, DirectResult, max_payload_direct
-from maxload.direct.transcription import DEFAULT_NODES, METHODS, DirectTranscription
+from maxload.direct.transcription import DEFAULT_NODES, METHODS, OBJECTIVES, DirectTranscription
 from maxload.direct.warm_start import guess_from_direct
 
 __all__ = [
@@ -17,8 +21,11 @@ __all__ = [
     "DIRECT_TOLERANCE",
     "HESSIANS",
     "METHODS",
+    "OBJECTIVES",
     "DirectResult",
     "DirectTranscription",
+    "MinCostResult",
     "guess_from_direct",
     "max_payload_direct",
+    "solve_min_cost",
 ]

@@ -236,8 +236,12 @@ def _piecewise(tp: np.ndarray, y: np.ndarray, method: str, t: float | np.ndarray
 
 
 # ------------------------------------------------------------- CasADi glue
-def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
-    """CasADi callbacks for g, jac_g and hess_lag (imported here: casadi is heavy)."""
+def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any, Any]:
+    """CasADi callbacks for g, jac_g, hess_lag and f (imported here: casadi is heavy).
+
+    f is the transcription's objective with its gradient
+    (:meth:`DirectTranscription.objective_gradient`).
+    """
     import casadi as ca
 
     def ccs(rows: np.ndarray, cols: np.ndarray, nrow: int, ncol: int) -> tuple[Any, np.ndarray]:
@@ -267,7 +271,7 @@ def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
         def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> Any:
             # CasADi asks for d(output)/d(input) of the one-input, one-output g callback
             xs = ca.MX.sym(inames[0], x_sp)
-            gs = ca.MX.sym(inames[1], g_sp)
+            gs = ca.MX.sym(inames[1], self._outs[0])
             jac = self._jacobian(xs, ca.MX(0, 1))[1]
             return ca.Function(name, [xs, gs], [jac], inames, onames, opts)
 
@@ -312,12 +316,21 @@ def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
     def hess_fn(
         x: np.ndarray, _p: np.ndarray, _lam_f: np.ndarray, lam_g: np.ndarray
     ) -> list[np.ndarray]:
-        return [prob.hessian(x, lam_g)[hess_order]]
+        return [prob.hessian(x, lam_g, float(_lam_f[0]))[hess_order]]
+
+    def f_fn(x: np.ndarray) -> list[np.ndarray]:
+        return [np.array([prob.objective_value(x)])]
+
+    def grad_fn(x: np.ndarray, _p: np.ndarray) -> list[np.ndarray]:
+        f, grad = prob.objective_gradient(x)
+        return [np.array([f]), grad]
 
     jac_cb = _Numpy("direct_jac_g", [x_sp, p_sp], [g_sp, jac_sp], jac_fn)
     g_cb = _Numpy("direct_g", [x_sp], [g_sp], g_fn, jacobian=jac_cb)
     hess_cb = _Numpy("direct_hess_lag", [x_sp, p_sp, f_sp, g_sp], [hess_sp], hess_fn)
-    return g_cb, jac_cb, hess_cb
+    grad_cb = _Numpy("direct_grad_f", [x_sp, p_sp], [f_sp, ca.Sparsity.dense(1, prob.n_w)], grad_fn)
+    f_cb = _Numpy("direct_f", [x_sp], [f_sp], f_fn, jacobian=grad_cb)
+    return g_cb, jac_cb, hess_cb, f_cb
 
 
 # ------------------------------------------------------------------- solve
@@ -365,8 +378,6 @@ def max_payload_direct(
     DirectResult
         Non-convergence is a status (``success = False``), never an exception.
     """
-    import casadi as ca
-
     t_start = time.perf_counter()
     if hessian not in HESSIANS:
         raise InvalidValueError("hessian", hessian, f"one of {list(HESSIANS)}")
@@ -375,8 +386,50 @@ def max_payload_direct(
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
         raise InvalidValueError("max_iter", max_iter, "an integer ≥ 1")
     prob = DirectTranscription(task, nodes, method)
+    result = solve_transcription(
+        prob,
+        warm_start,
+        tol=tol,
+        max_iter=max_iter,
+        hessian=hessian,
+        verbose=verbose,
+        ipopt_options=ipopt_options,
+    )
+    result.solve_time = time.perf_counter() - t_start
+    log.info(
+        "direct %s, %d nodes: m_p = %.5g kg, %s (%d iterations, %.2f s)",
+        method,
+        prob.nodes,
+        result.payload,
+        result.message,
+        result.iterations,
+        result.solve_time,
+    )
+    return result
+
+
+def solve_transcription(
+    prob: DirectTranscription,
+    warm_start: Trajectory | None = None,
+    *,
+    tol: float = DIRECT_TOLERANCE,
+    max_iter: int = 3000,
+    hessian: str = "finite-difference",
+    verbose: bool = False,
+    ipopt_options: dict[str, Any] | None = None,
+    result_type: type[DirectResult] | None = None,
+) -> DirectResult:
+    """Solve a built transcription (either objective) with IPOPT and package the result.
+
+    Parameters as :func:`max_payload_direct`; ``result_type`` is the
+    :class:`DirectResult` subclass to build (default DirectResult).
+    """
+    import casadi as ca
+
     w0 = np.clip(prob.initial_guess(warm_start), prob.lbw, prob.ubw)
-    g_cb, jac_cb, hess_cb = _casadi_functions(prob)
+    if prob.objective == "cost":
+        w0[0] = prob.lbw[0]
+    g_cb, jac_cb, hess_cb, f_cb = _casadi_functions(prob)
     x = ca.MX.sym("w", prob.n_w)
     opts: dict[str, Any] = {
         "jac_g": jac_cb,
@@ -396,7 +449,10 @@ def max_payload_direct(
     else:
         opts["ipopt"]["hessian_approximation"] = "limited-memory"
     opts["ipopt"].update(ipopt_options or {})
-    solver = ca.nlpsol("max_payload_direct", "ipopt", {"x": x, "f": -x[0], "g": g_cb(x)}, opts)
+    # the payload objective stays CasADi's own expression (−m_p), the cost is a callback
+    f = -x[0] if prob.objective == "payload" else f_cb(x)
+    name = "max_payload_direct" if prob.objective == "payload" else "min_cost_direct"
+    solver = ca.nlpsol(name, "ipopt", {"x": x, "f": f, "g": g_cb(x)}, opts)
     sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
     stats = solver.stats()
     w = np.asarray(sol["x"]).ravel()
@@ -404,18 +460,9 @@ def max_payload_direct(
     lam_x = np.asarray(sol["lam_x"]).ravel()
     return_status = str(stats.get("return_status", "unknown"))
     status, success = _IPOPT_STATUS.get(return_status, (4, False))
-    result = _package(prob, w, lam_g, lam_x, stats, status, success, return_status, hessian)
-    result.solve_time = time.perf_counter() - t_start
-    log.info(
-        "direct %s, %d nodes: m_p = %.5g kg, %s (%d iterations, %.2f s)",
-        method,
-        prob.nodes,
-        result.payload,
-        return_status,
-        result.iterations,
-        result.solve_time,
+    return _package(
+        prob, w, lam_g, lam_x, stats, status, success, return_status, hessian, result_type
     )
-    return result
 
 
 def _package(
@@ -428,6 +475,7 @@ def _package(
     success: bool,
     message: str,
     hessian: str,
+    result_type: type[DirectResult] | None = None,
 ) -> DirectResult:
     task, m = prob.task, prob.m
     robot = task.robot
@@ -447,7 +495,7 @@ def _package(
         "x": lam_x,
     }
     keep = ("iter_count", "return_status", "success", "t_wall_total", "n_call_nlp_f")
-    return DirectResult(
+    return (result_type or DirectResult)(
         success=bool(success),
         status=int(status),
         message=message,
@@ -477,4 +525,10 @@ def _package(
     )
 
 
-__all__ = ["DIRECT_TOLERANCE", "HESSIANS", "DirectResult", "max_payload_direct"]
+__all__ = [
+    "DIRECT_TOLERANCE",
+    "HESSIANS",
+    "DirectResult",
+    "max_payload_direct",
+    "solve_transcription",
+]

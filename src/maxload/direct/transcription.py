@@ -48,6 +48,19 @@ The maximum-payload optimum is bang-bang (torques on their bounds, switching):
 across a switch the discrete torque ramps over one interval, so the discrete
 payload approaches the continuous one at second order in h for both schemes.
 
+Objectives
+----------
+``objective="payload"`` (the default) maximises m_p as above.  ``objective="cost"`` fixes
+m_p at a given value and minimises instead the Eq. 26 cost of the indirect method,
+
+    J = ∫₀^{t_f} ½‖q_nr‖²_W₁ + ½‖v_nr‖²_W₂ + ½‖u‖²_R dt,   u = RNEA_nr(q, v, a; m_p),
+
+under the same collocation, boundary states and bounds, by the quadrature of the scheme
+(trapezoidal: weights h/2, h, …, h, h/2 at the nodes; Hermite–Simpson: Simpson's
+h/6, 4h/6, h/6 per interval at node, midpoint, node).  The NLP sees J / s with
+``s = mean(diag R)``, the scaling of :mod:`maxload.indirect.pmp`, so its multipliers are of
+the order of the scaled costates (see :mod:`maxload.direct.min_cost`).
+
 The NLP is solved by :mod:`maxload.direct.solve` (IPOPT through CasADi).
 """
 
@@ -74,6 +87,8 @@ METHODS = ("trapezoidal", "hermite-simpson")
 DEFAULT_NODES = 100
 #: Relative forward-difference step of the Hessian of the Lagrangian [1].
 FD_STEP = 1e-7
+#: NLP objectives: maximise the payload, or minimise Eq. 26's cost at a fixed payload.
+OBJECTIVES = ("payload", "cost")
 
 
 # --------------------------------------------------------------- the problem
@@ -92,6 +107,11 @@ class DirectTranscription:
         Mesh nodes, ≥ 3.
     method
         ``"trapezoidal"`` or ``"hermite-simpson"``.
+    objective
+        ``"payload"`` (maximise m_p) or ``"cost"`` (m_p fixed at ``payload``, minimise
+        Eq. 26's J; see the module docstring).
+    payload
+        The fixed payload [kg] of ``objective="cost"``.
 
     Attributes
     ----------
@@ -109,9 +129,24 @@ class DirectTranscription:
         :meth:`hessian`.
     """
 
-    def __init__(self, task: Task, nodes: int = DEFAULT_NODES, method: str = "trapezoidal") -> None:
+    def __init__(
+        self,
+        task: Task,
+        nodes: int = DEFAULT_NODES,
+        method: str = "trapezoidal",
+        *,
+        objective: str = "payload",
+        payload: float | None = None,
+    ) -> None:
         if method not in METHODS:
             raise InvalidValueError("method", method, f"one of {list(METHODS)}")
+        if objective not in OBJECTIVES:
+            raise InvalidValueError("objective", objective, f"one of {list(OBJECTIVES)}")
+        if objective == "cost" and (
+            payload is None or not np.isfinite(payload) or float(payload) < 0.0
+        ):
+            raise InvalidValueError("payload", payload, "a payload ≥ 0 [kg]")
+        self.objective = objective
         if isinstance(nodes, bool) or not isinstance(nodes, int | np.integer) or nodes < 3:
             raise InvalidValueError("nodes", nodes, "an integer ≥ 3")
         self.task = task
@@ -143,6 +178,15 @@ class DirectTranscription:
         self.lbw = np.full(self.n_w, -np.inf)
         self.ubw = np.full(self.n_w, np.inf)
         self.lbw[0], self.ubw[0] = 0.0, float(task.search.payload_max)
+        if objective == "cost":
+            self.lbw[0] = self.ubw[0] = float(payload)
+            self._robots[2] = robot.at_payload(float(payload))
+        # Eq. 26 weights (physical) and the objective scale 1 / mean(diag R)
+        self.W1 = np.asarray(task.W1, dtype=float).reshape(m, m)
+        self.W2 = np.asarray(task.W2, dtype=float).reshape(m, m)
+        self.R = np.asarray(task.R, dtype=float).reshape(m, m)
+        self.cost_scale = 1.0 / float(np.mean(np.diag(self.R)))
+        self.quadrature = self._quadrature_weights()
         for j, x in ((0, task.x0), (P - 1, task.xf)):
             self.lbw[self.iq[j]] = self.ubw[self.iq[j]] = x[:m]
             self.lbw[self.iv[j]] = self.ubw[self.iv[j]] = x[m:]
@@ -252,11 +296,90 @@ class DirectTranscription:
         kind = np.repeat([0, 1, 2], m)  # q, v, a
         ii, jj = np.triu_indices(3 * m)
         keep = ~((kind[ii] >= 1) & (kind[jj] == 2))
+        if self.objective == "cost":  # ‖u‖²_R couples a with v and a with itself
+            keep[:] = True
         self._hb_i, self._hb_j = ii[keep], jj[keep]
         h_rows = [np.zeros((P, 3 * m), dtype=int), zc[:, self._hb_i]]
         h_cols = [zc, zc[:, self._hb_j]]
         self.hess_rows = np.hstack(h_rows).ravel()
         self.hess_cols = np.hstack(h_cols).ravel()
+
+    def _quadrature_weights(self) -> np.ndarray:
+        """Weights [s] of the scheme's quadrature at the P collocation points (module doc)."""
+        h, wq = self.h, np.zeros(self.P)
+        if self.method == "trapezoidal":
+            wq[:-1] += h / 2
+            wq[1:] += h / 2
+        else:
+            wq[:-2:2] += h / 6
+            wq[1::2] += 4 * h / 6
+            wq[2::2] += h / 6
+        return wq
+
+    # ------------------------------------------------------------ objective
+    def cost(self, w: np.ndarray) -> float:
+        """Eq. 26's J [cost units] by the scheme's quadrature (not scaled by ``cost_scale``)."""
+        w = np.asarray(w, dtype=float).ravel()
+        q, v = w[self.iq], w[self.iv]  # (P, m)
+        u = self.inverse_dynamics(w)[:, self._arm_v_idx]
+        L = 0.5 * (
+            np.einsum("pi,ij,pj->p", q, self.W1, q)
+            + np.einsum("pi,ij,pj->p", v, self.W2, v)
+            + np.einsum("pi,ij,pj->p", u, self.R, u)
+        )
+        return float(self.quadrature @ L)
+
+    @property
+    def _arm_v_idx(self) -> np.ndarray:
+        """Positions of the arm rows within the full velocity vector."""
+        return np.asarray(self.task.robot.arm_v, dtype=int)
+
+    def objective_value(self, w: np.ndarray) -> float:
+        """The NLP's objective: −m_p (``"payload"``) or J · ``cost_scale`` (``"cost"``)."""
+        if self.objective == "payload":
+            return -float(np.asarray(w).ravel()[0])
+        return self.cost(w) * self.cost_scale
+
+    def objective_gradient(self, w: np.ndarray) -> tuple[float, np.ndarray]:
+        """(objective, its gradient (n_w,)).
+
+        For ``"cost"``: per point j with weight ω_j, ∂/∂z_j = ω_j ([W₁ q; W₂ v; 0] +
+        Dᵀ R u) with D = [∂u/∂q, ∂u/∂v, M] the arm rows of the RNEA derivatives, and
+        ∂/∂m_p = Σ ω_j (u₁ − u₀)ᵀ R u (m_p is fixed; given for completeness); all × s⁻¹.
+        """
+        w = np.asarray(w, dtype=float).ravel()
+        grad = np.zeros(self.n_w)
+        if self.objective == "payload":
+            grad[0] = -1.0
+            return -float(w[0]), grad
+        m, P = self.m, self.P
+        mp = float(w[0])
+        Q, V, A = self._configurations(w)
+        r0, r1 = self._robots[0], self._robots[1]
+        tau0 = np.empty((P, self._V.shape[1]))
+        tau1 = np.empty_like(tau0)
+        d0 = self._rnea_derivatives(r0, Q, V, A, tau0)
+        d1 = self._rnea_derivatives(r1, Q, V, A, tau1)
+        arm = self._arm_v_idx
+        u0, u1 = tau0[:, arm], tau1[:, arm]
+        u = u0 + mp * (u1 - u0)
+        d = (d0 + mp * (d1 - d0))[:, :, :m, :]  # arm rows come first among the bounded rows
+        Ru = u @ self.R.T  # (P, m)
+        gz = self._contract(d, Ru)  # (P, 3m)
+        q, v = w[self.iq], w[self.iv]
+        gz[:, :m] += q @ self.W1.T
+        gz[:, m : 2 * m] += v @ self.W2.T
+        wq = self.quadrature * self.cost_scale
+        grad[self.iq] = wq[:, None] * gz[:, :m]
+        grad[self.iv] = wq[:, None] * gz[:, m : 2 * m]
+        grad[self.ia] = wq[:, None] * gz[:, 2 * m :]
+        grad[0] = float(wq @ np.einsum("pi,pi->p", u1 - u0, Ru))
+        L = 0.5 * (
+            np.einsum("pi,ij,pj->p", q, self.W1, q)
+            + np.einsum("pi,ij,pj->p", v, self.W2, v)
+            + np.einsum("pi,pi->p", u, Ru)
+        )
+        return float(wq @ L), grad
 
     # ------------------------------------------------------------ variables
     def unpack(self, w: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
@@ -455,8 +578,13 @@ class DirectTranscription:
         g = np.concatenate([lin, (tau / self.k1).ravel()])
         return g, np.concatenate([self._lin_vals, blocks.ravel()])
 
-    def hessian(self, w: np.ndarray, lam_g: np.ndarray) -> np.ndarray:
-        """Upper triangle of ∇²(λ_gᵀ g) in the order of ``hess_rows``, ``hess_cols``.
+    def hessian(self, w: np.ndarray, lam_g: np.ndarray, lam_f: float = 0.0) -> np.ndarray:
+        """Upper triangle of ∇²(λ_f f + λ_gᵀ g) in the order of ``hess_rows``, ``hess_cols``.
+
+        ``f`` is the objective: linear for ``"payload"`` (no term); for ``"cost"``
+        ½ ω_j s⁻¹ (‖q‖²_W₁ + ‖v‖²_W₂ + ‖u‖²_R) per point, whose Hessian is
+        λ_f ω_j s⁻¹ (W₁ ⊕ W₂ ⊕ 0 + Dᵀ R D) plus the second derivatives of u
+        contracted with λ_f ω_j s⁻¹ R u, which join the torque rows' μ below.
 
         Per point j, with μ = λ_j / K₁ and G(z) = (∂τ/∂z)ᵀ μ (analytic):
         ∂²/∂z² is the forward difference of G over q and v (the a-columns follow
@@ -474,6 +602,12 @@ class DirectTranscription:
         self._set_payload(float(w[0]))
         r0, r1, rm = self._robots
         out = np.zeros((P, 3 * m + self._hb_i.size))  # [cross (m_p, z_j) | block (z_j, z_j)]
+        cost = self.objective == "cost" and float(lam_f) != 0.0
+        if cost:
+            wq = float(lam_f) * self.cost_scale * self.quadrature  # (P,)
+            u = self.inverse_dynamics(w)[:, self._arm_v_idx]
+            mu = mu.copy()
+            mu[:, :m] += wq[:, None] * (u @ self.R.T)
         active = np.flatnonzero(np.any(mu, axis=1))
         n_a = active.size
         if n_a == 0:
@@ -510,6 +644,14 @@ class DirectTranscription:
         H[:, : 2 * m, 2 * m :] = H[:, 2 * m :, : 2 * m].transpose(0, 2, 1)
         S = H[:, : 2 * m, : 2 * m]
         H[:, : 2 * m, : 2 * m] = 0.5 * (S + S.transpose(0, 2, 1))
+        if cost:
+            H[:, 2 * m :, 2 * m :] = 0.0
+            dm = (d0 + rm.payload * (d1 - d0))[:, :, :m, :]  # (n_a, 3, m, m): arm rows
+            D = dm.transpose(0, 2, 1, 3).reshape(n_a, m, 3 * m)
+            wa = wq[active]
+            H += wa[:, None, None] * np.matmul(D.transpose(0, 2, 1), self.R @ D)
+            H[:, :m, :m] += wa[:, None, None] * self.W1
+            H[:, m : 2 * m, m : 2 * m] += wa[:, None, None] * self.W2
         out[active, : 3 * m] = cross
         out[active, 3 * m :] = H[:, self._hb_i, self._hb_j]
         return out.ravel()
@@ -522,4 +664,4 @@ class DirectTranscription:
         return float(np.max(viol[np.isfinite(viol)]))
 
 
-__all__ = ["DEFAULT_NODES", "FD_STEP", "METHODS", "DirectTranscription"]
+__all__ = ["DEFAULT_NODES", "FD_STEP", "METHODS", "OBJECTIVES", "DirectTranscription"]
