@@ -120,6 +120,9 @@ class TPBVPResult(Trajectory):
         Base drive bounds when the task gives them.
     final_error : float
         Eq. 33: ½‖q(t_f) − q_f‖²_Wp + ½‖v(t_f) − v_f‖²_Wv.
+    cost : float
+        Eq. 26's J of the solution [cost units], Simpson's rule on the solution's
+        mesh (:func:`solution_cost`); NaN when not computed (a result read back).
     bc_residual : float
         Largest boundary-condition residual [rad, rad/s].
     max_rms_residual : float
@@ -160,6 +163,7 @@ class TPBVPResult(Trajectory):
     solve_time: float
     base_upper: np.ndarray | None = None
     base_lower: np.ndarray | None = None
+    cost: float = float("nan")
     attempts: list[dict] = field(default_factory=list)
     raw: object | None = None
     task_name: str = ""
@@ -213,6 +217,7 @@ class TPBVPResult(Trajectory):
             "iterations": int(self.iterations),
             "nodes": int(self.nodes),
             "final_error": float(self.final_error),
+            "cost": float(self.cost),
             "bc_residual": float(self.bc_residual),
             "max_rms_residual": float(self.max_rms_residual),
             "n_rhs": int(self.n_rhs),
@@ -501,9 +506,14 @@ def solution_control(
     """
     if problem is None:
         problem = build_problem(task, result.payload, final_time=result.final_time)
+    return _control_on(problem, result.raw.sol, t)
+
+
+def _control_on(problem: PMPProblem, sol: Callable, t: np.ndarray) -> np.ndarray:
+    """Eq. 32's torque (m, N) [N·m] at times t on ``sol(t) -> y`` (solver scaling)."""
     t = np.atleast_1d(np.asarray(t, dtype=float))
     m = problem.m
-    y = result.raw.sol(t)
+    y = sol(t)
     robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     Q = np.empty((t.size, robot.nq))
@@ -518,6 +528,32 @@ def solution_control(
     iu = np.triu_indices(m, 1)
     Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
     return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
+
+
+def solution_cost(problem: PMPProblem, res) -> float:
+    """Eq. 26's J of a solve_bvp solution [cost units], by Simpson's rule on its mesh.
+
+    solve_bvp collocates a cubic per mesh interval at its ends and midpoint (Lobatto
+    IIIA, fourth order), so the quadrature consistent with it is Simpson's rule on
+    each interval, ``h (L_k + 4 L_{k+½} + L_{k+1}) / 6``, with the midpoint state and
+    costate from solve_bvp's cubic interpolant and the torque by Eq. 32 from them;
+    ``L = ½‖q‖²_W₁ + ½‖v‖²_W₂ + ½‖u‖²_R`` with the task's (unscaled) weights.
+    """
+    m = problem.m
+    t = res.x
+    tm = 0.5 * (t[:-1] + t[1:])
+    tt = np.concatenate([t, tm])
+    y = res.sol(tt)
+    u = _control_on(problem, res.sol, tt)
+    q, v = y[:m], y[m : 2 * m]
+    L = 0.5 * (
+        np.einsum("in,ij,jn->n", q, problem.W1, q)
+        + np.einsum("in,ij,jn->n", v, problem.W2, v)
+        + np.einsum("in,ij,jn->n", u, problem.R, u)
+    )
+    n = t.size
+    h = np.diff(t)
+    return float(np.sum(h * (L[: n - 1] + 4.0 * L[n:] + L[1:n]) / 6.0))
 
 
 def package_result(
@@ -574,6 +610,7 @@ def package_result(
         base_upper=base_up,
         base_lower=base_lo,
         final_error=fe,
+        cost=solution_cost(problem, res),
         bc_residual=bc,
         max_rms_residual=rms,
         n_rhs=problem.n_rhs,
