@@ -246,3 +246,26 @@ def test_repr_is_short(case1_10kg) -> None:
     assert len(text) < REPR_LENGTH, text
     assert text.startswith("TPBVPResult(success=True, status=CONVERGED(0), payload=10,")
     assert f"t=({case1_10kg.nodes},)" in text and f"q=(2, {case1_10kg.nodes})" in text
+
+
+#: solution_cost (Simpson on solve_bvp's mesh) against a dense trapezoid of the interpolant [1].
+COST_QUADRATURE_RTOL = 1e-5
+
+
+def test_cost_is_eq26_on_the_interpolant(case1, case1_10kg) -> None:
+    """J (Simpson on the mesh) equals a dense trapezoid of Eq. 26 along the interpolant."""
+    sol = case1_10kg
+    m = sol.m
+    t = np.linspace(0.0, sol.final_time, 20_001)
+    y = sol.raw.sol(t)
+    u = solution_control(case1, sol, t)
+    q, v = y[:m], y[m : 2 * m]
+    L = 0.5 * (
+        np.einsum("in,ij,jn->n", q, case1.W1, q)
+        + np.einsum("in,ij,jn->n", v, case1.W2, v)
+        + np.einsum("in,ij,jn->n", u, case1.R, u)
+    )
+    dense = float(np.sum(np.diff(t) * (L[1:] + L[:-1]) / 2))
+    assert sol.cost > 0
+    assert abs(sol.cost - dense) <= COST_QUADRATURE_RTOL * dense
+    assert sol.summary()["cost"] == sol.cost

@@ -101,13 +101,14 @@ def two_columns(rows: Sequence[tuple[str, str]]) -> str:
 
 
 def probe_table(probes: Sequence[Probe], unit: str = "kg") -> str:
-    """The probes of a search as a table (value, outcome, Eq. 33 error, nodes, time)."""
+    """The probes of a search as a table (value, outcome, Eq. 33 error, J, nodes, time)."""
     rows = [
         [
             k,
             p.value,
             str(getattr(p.outcome, "value", p.outcome)),
             p.final_error,
+            getattr(p, "cost", math.nan),
             p.nodes,
             max(0, len(p.attempts or []) - 1),
             p.time,
@@ -116,7 +117,7 @@ def probe_table(probes: Sequence[Probe], unit: str = "kg") -> str:
     ]
     label = "m_p [kg]" if unit == "kg" else f"t_f [{unit}]"
     return format_table(
-        ["#", label, "outcome", "Eq.33 error", "nodes", "retries", "time [s]"], rows
+        ["#", label, "outcome", "Eq.33 error", "J (Eq.26)", "nodes", "retries", "time [s]"], rows
     )
 
 
@@ -159,7 +160,7 @@ def summary_table(summary: Summary) -> str:
             (
                 "solution",
                 f"{sol.get('nodes')} nodes, Eq. 33 error {cell(sol.get('final_error'))}, "
-                f"{cell(sol.get('solve_time'))} s",
+                f"J (Eq. 26) {cell(sol.get('cost'))}, {cell(sol.get('solve_time'))} s",
             )
         )
     if summary.verification:

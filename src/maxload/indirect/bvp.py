@@ -31,11 +31,10 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
-import pinocchio as pin
 
 from maxload.base_motion import quintic
-from maxload.dynamics import _index_slice
 from maxload.errors import InvalidValueError
+from maxload.indirect.control import _control_on, solution_control, solution_cost  # noqa: F401
 from maxload.indirect.mesh import (  # noqa: F401  (re-exported from their old home)
     BC_TOLERANCE,
     DIVERGENCE_GROWTH,
@@ -484,76 +483,6 @@ def solve_tpbvp(
         out.solve_time,
     )
     return out
-
-
-def solution_control(
-    task, result: TPBVPResult, t: np.ndarray, problem: PMPProblem | None = None
-) -> np.ndarray:
-    """The solution's torque at times t, (m, N) [N·m], from the state–costate interpolant.
-
-    Eq. 32 (:meth:`PMPProblem.control`) with Z = M_nr,nr⁻¹ formed node-stacked exactly as
-    :meth:`ReducedDynamics.evaluate` forms it (the same numbers), without its RNEA pass.
-
-    Parameters
-    ----------
-    task
-        The task.
-    result
-        The TPBVP solution.
-    t : (N,) [s]
-    problem
-        ``build_problem(task, result.payload, final_time=result.final_time)`` if already built.
-    """
-    if problem is None:
-        problem = build_problem(task, result.payload, final_time=result.final_time)
-    return _control_on(problem, result.raw.sol, t)
-
-
-def _control_on(problem: PMPProblem, sol: Callable, t: np.ndarray) -> np.ndarray:
-    """Eq. 32's torque (m, N) [N·m] at times t on ``sol(t) -> y`` (solver scaling)."""
-    t = np.atleast_1d(np.asarray(t, dtype=float))
-    m = problem.m
-    y = sol(t)
-    robot = problem.dynamics.robot
-    model, data = robot.model, robot.data
-    Q = np.empty((t.size, robot.nq))
-    Q[:, robot.base_q] = problem.dynamics.base_states(t)[0].T
-    Q[:, robot.arm_q] = y[:m].T
-    Mf = np.empty((t.size, robot.nv, robot.nv))
-    crba = pin.crba
-    for k in range(t.size):
-        Mf[k] = crba(model, data, Q[k])
-    arm = _index_slice(robot.arm_v)
-    Mnn = Mf[:, arm][:, :, arm]
-    iu = np.triu_indices(m, 1)
-    Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
-    return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
-
-
-def solution_cost(problem: PMPProblem, res) -> float:
-    """Eq. 26's J of a solve_bvp solution [cost units], by Simpson's rule on its mesh.
-
-    solve_bvp collocates a cubic per mesh interval at its ends and midpoint (Lobatto
-    IIIA, fourth order), so the quadrature consistent with it is Simpson's rule on
-    each interval, ``h (L_k + 4 L_{k+½} + L_{k+1}) / 6``, with the midpoint state and
-    costate from solve_bvp's cubic interpolant and the torque by Eq. 32 from them;
-    ``L = ½‖q‖²_W₁ + ½‖v‖²_W₂ + ½‖u‖²_R`` with the task's (unscaled) weights.
-    """
-    m = problem.m
-    t = res.x
-    tm = 0.5 * (t[:-1] + t[1:])
-    tt = np.concatenate([t, tm])
-    y = res.sol(tt)
-    u = _control_on(problem, res.sol, tt)
-    q, v = y[:m], y[m : 2 * m]
-    L = 0.5 * (
-        np.einsum("in,ij,jn->n", q, problem.W1, q)
-        + np.einsum("in,ij,jn->n", v, problem.W2, v)
-        + np.einsum("in,ij,jn->n", u, problem.R, u)
-    )
-    n = t.size
-    h = np.diff(t)
-    return float(np.sum(h * (L[: n - 1] + 4.0 * L[n:] + L[1:n]) / 6.0))
 
 
 def package_result(

@@ -11,6 +11,7 @@ table each (:data:`OUTCOME_MEANINGS`, :data:`STATUS_MESSAGES`).
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -131,6 +132,8 @@ class Probe:
         result file becomes the enum.
     final_error : float
         Eq. 33 error of the TPBVP solution.
+    cost : float
+        Eq. 26's J of the TPBVP solution [cost units] (NaN when not solved).
     nodes, iterations : int
     time : float [s]
         Wall time of the probe (solves, retries and checks).
@@ -161,6 +164,7 @@ class Probe:
     warm_start: float | None = None
     attempts: list[dict] = field(default_factory=list)
     proof: str = ""
+    cost: float = math.nan
 
     def __post_init__(self) -> None:
         if not isinstance(self.outcome, Outcome):

@@ -237,6 +237,7 @@ def evaluate_probe(
         feasible=outcome == FEASIBLE,
         outcome=outcome,
         final_error=sol.final_error,
+        cost=sol.cost,
         nodes=sol.nodes,
         iterations=sol.iterations,
         time=time.perf_counter() - t0,
