@@ -65,8 +65,16 @@ def finite(x: float | None) -> float | None:
 
 # ------------------------------------------------------------------ probes
 def probe_to_dict(probe: Probe) -> dict:
-    """JSON-friendly dict of a probe."""
-    return jsonable(probe.to_dict())
+    """JSON-friendly dict of a probe.
+
+    ``cost`` (Eq. 26's J) is written only when it was computed (finite), so a probe
+    read from a file written before it existed writes back unchanged.
+    """
+    d = probe.to_dict()
+    cost = d.get("cost")
+    if cost is None or not math.isfinite(cost):
+        d.pop("cost", None)
+    return jsonable(d)
 
 
 def probe_from_dict(d: Any, where: str = PROBES_FILE) -> Probe:
