@@ -50,6 +50,7 @@ import numpy as np
 from maxload.direct.solve import DIRECT_TOLERANCE, DirectResult, solve_transcription
 from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
 from maxload.errors import InvalidValueError
+from maxload.indirect.cold import register_cold_guess
 from maxload.task import task_at
 from maxload.trajectory import Trajectory, short_repr
 
@@ -58,6 +59,9 @@ if TYPE_CHECKING:
     from maxload.task import Task
 
 log = logging.getLogger(__name__)
+
+#: Mesh nodes of the min-cost NLP a cold TPBVP start builds its guess from.
+COLD_GUESS_NODES = DEFAULT_NODES
 
 
 @dataclass(repr=False)
@@ -197,4 +201,21 @@ def solve_min_cost(
     return result
 
 
-__all__ = ["MinCostResult", "costates_from_multipliers", "solve_min_cost"]
+def _cold_guess(task: Task, payload: float, final_time: float) -> tuple[MinCostResult | None, dict]:
+    """The ``"min-cost direct"`` rung of a cold TPBVP start (:mod:`maxload.indirect.cold`)."""
+    r = solve_min_cost(task, payload, nodes=COLD_GUESS_NODES, final_time=final_time)
+    record = {
+        "status": int(r.status),
+        "success": bool(r.success),
+        "nodes": int(r.nodes),
+        "iterations": int(r.iterations),
+        "time": float(r.solve_time),
+        "message": r.message,
+    }
+    return (r if r.success else None), record
+
+
+register_cold_guess("min-cost direct", _cold_guess)
+
+
+__all__ = ["COLD_GUESS_NODES", "MinCostResult", "costates_from_multipliers", "solve_min_cost"]

@@ -17,13 +17,17 @@ Warm starts: pass a previous :class:`TPBVPResult` (or a ``(t, y)`` pair) as
 ``guess``; its mesh and its state–costate trajectory seed the solver.  Without
 a guess the solver starts from a rest-to-rest quintic between the boundary
 states with zero costates (the paper's ψ(0) = 0).  When that first attempt
-fails (and ``continuation`` is on), a continuation runs: the problem is solved
-first with a larger control weight R (smoother, less saturated), and R is
-lowered towards the task's value, each stage warm-started from the last.
+fails (and ``continuation`` is on), the cold-start ladder of
+:mod:`maxload.indirect.cold` runs (staged tolerances, the min-cost direct guess,
+gravity and payload homotopies, the smoothed saturation), and when that fails too a
+continuation: the problem is solved first with a larger control weight R
+(smoother, less saturated), and R is lowered towards the task's value, each stage
+warm-started from the last.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 from collections.abc import Callable
@@ -34,6 +38,7 @@ import numpy as np
 
 from maxload.base_motion import quintic
 from maxload.errors import InvalidValueError
+from maxload.indirect.cold import cold_ladder
 from maxload.indirect.control import _control_on, solution_control, solution_cost  # noqa: F401
 from maxload.indirect.mesh import (  # noqa: F401  (re-exported from their old home)
     BC_TOLERANCE,
@@ -130,8 +135,10 @@ class TPBVPResult(Trajectory):
         Right-hand-side and Jacobian evaluations (over all attempts).
     solve_time : float [s]
     attempts : list of dict
-        Each solve_bvp call: strategy, stage, R factor, sharpness, status,
-        success, nodes, iterations, time [s].
+        Each solve_bvp call: strategy (the rung of a cold start's ladder,
+        :mod:`maxload.indirect.cold`), stage, R factor, sharpness, tol, status,
+        success, nodes, iterations, time [s]; the ladder's direct NLP adds one
+        record (status, success, nodes, iterations, time, message).
     raw : scipy result of the last call
     problem : PMPProblem or None
         The problem solved (its payload and final time), for :meth:`torque`.
@@ -285,6 +292,7 @@ def solve_problem(
     accept: Callable[[object], bool] | None = None,
     strategy: str = "warm start",
     time_limit: float = SOLVE_TIME_LIMIT,
+    ladder: Callable | None = None,
 ) -> tuple[object, list[dict]]:
     """Run solve_bvp on a PMP problem with one of the :data:`STRATEGIES`.
 
@@ -315,29 +323,46 @@ def solve_problem(
         Wall-time limit of each solve_bvp call [s]; a call past it stops with
         status 5 (solve_bvp has no limit of its own, and a Newton iteration that
         makes no progress can refine the mesh a few nodes at a time for minutes).
+    ladder
+        A cold start's fallbacks before the R-continuation,
+        ``ladder((t, y), solve, tol, attempts, smoothed) -> (res, ok)``
+        (:func:`maxload.indirect.cold.cold_ladder` bound to the task), run when the
+        first cold attempt fails and ``continuation`` is on.
 
     Returns
     -------
     res
         The scipy result of the last solve_bvp call (on ``problem`` itself).
     attempts : list of dict
-        Each solve_bvp call: strategy, stage, R factor, sharpness, status,
-        success, nodes, iterations, time [s].
+        Each solve_bvp call: strategy, stage, R factor, sharpness, tol, status,
+        success, nodes, iterations, time [s] (and the ladder's direct NLP, see
+        :mod:`maxload.indirect.cold`).
     """
     if strategy not in STRATEGIES:
         raise InvalidValueError("strategy", strategy, f"one of {list(STRATEGIES)}")
     attempts: list[dict] = []
 
-    def attempt(prob: PMPProblem, t, y, stage: str, factor: float = 1.0, nodes: int = max_nodes):
+    def attempt(
+        prob: PMPProblem,
+        t,
+        y,
+        stage: str,
+        factor: float = 1.0,
+        nodes: int = max_nodes,
+        name: str | None = None,
+        stage_tol: float | None = None,
+    ):
         t0 = time.perf_counter()
-        res = _run(prob, t, y, tol, nodes, analytic_jacobian, time_limit)
+        k = tol if stage_tol is None else stage_tol
+        res = _run(prob, t, y, k, nodes, analytic_jacobian, time_limit)
         ok = res.status == TPBVPStatus.CONVERGED and (accept is None or accept(res))
         attempts.append(
             {
-                "strategy": strategy,
+                "strategy": strategy if name is None else name,
                 "stage": stage,
                 "R_factor": factor,
                 "sharpness": prob.sharpness,
+                "tol": k,
                 "status": int(res.status),
                 "success": bool(ok),
                 "nodes": int(res.x.size),
@@ -346,11 +371,12 @@ def solve_problem(
             }
         )
         log.debug(
-            "solve_bvp %s/%s (R x %g, sharpness %s): status %d, %d nodes",
-            strategy,
+            "solve_bvp %s/%s (R x %g, sharpness %s, tol %g): status %d, %d nodes",
+            strategy if name is None else name,
             stage,
             factor,
             prob.sharpness,
+            k,
             res.status,
             res.x.size,
         )
@@ -377,18 +403,32 @@ def solve_problem(
         t, y = refine_guess((t, y))
         res, _ok = attempt(problem, t, y, "fine mesh", nodes=max_nodes * FINE_MAX_NODES_FACTOR)
         return res, attempts
-    if strategy == "smoothed saturation" and problem.bounds is not None:
+
+    def smoothed(t, y, name: str | None = None):
         for k in sharpness_steps(problem):
-            res, ok = attempt(problem.with_options(sharpness=k), t, y, "smoothed")
+            res, ok = attempt(problem.with_options(sharpness=k), t, y, "smoothed", name=name)
             if not ok:
-                return res, attempts
+                return res, False
             t, y = res.x, res.y
-        res, _ok = attempt(problem, t, y, "exact clip")
-        return res, attempts
+        return attempt(problem, t, y, "exact clip", name=name)
+
+    if strategy == "smoothed saturation" and problem.bounds is not None:
+        return smoothed(t, y)[0], attempts
     stage = {"direct guess": "direct guess"}.get(strategy, "cold start" if cold else "warm start")
     res, ok = attempt(problem, t, y, stage)
     if ok or not (continuation or strategy == "direct guess"):
         return res, attempts
+    if cold and ladder is not None and strategy == "warm start":
+
+        def solve(prob, t, y, name, stage, tol=None):
+            return attempt(prob, t, y, stage, name=name, stage_tol=tol)
+
+        def smoothed_rung(t, y):
+            return smoothed(t, y, name="smoothed saturation")
+
+        res_l, ok = ladder((t, y), solve, tol, attempts, smoothed_rung)
+        if ok:
+            return res_l, attempts
     return r_continuation(t, y), attempts
 
 
@@ -423,7 +463,8 @@ def solve_tpbvp(
     tol, max_nodes
         solve_bvp settings (defaults from the task's ``[solver]`` table).
     continuation
-        Fall back to R-continuation when the warm start (or cold start) fails.
+        Fall back (cold start: the ladder of :mod:`maxload.indirect.cold`, then) to the
+        R-continuation when the first attempt fails.
     analytic_jacobian
         Pass the semi-analytic Jacobian (False: solve_bvp's finite differences).
     bounds
@@ -461,6 +502,9 @@ def solve_tpbvp(
     def accept(res) -> bool:
         return final_state_error(problem, res.y[:, -1], task.accuracy.Wp, task.accuracy.Wv) <= eps
 
+    ladder = None
+    if g is None:
+        ladder = functools.partial(cold_ladder, task, problem, float(payload))
     res, attempts = solve_problem(
         problem,
         g,
@@ -470,6 +514,7 @@ def solve_tpbvp(
         analytic_jacobian=analytic_jacobian,
         accept=accept,
         strategy=strategy,
+        ladder=ladder,
     )
     out = package_result(task, problem, res, attempts, payload, time.perf_counter() - t_start)
     problem.forget()  # the result keeps the problem for torque(), not its last evaluations
