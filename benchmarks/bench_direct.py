@@ -186,7 +186,7 @@ class OldDirectTranscription(DirectTranscription):
         return np.hstack([cross, block]).ravel()
 
 
-def old_casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
+def old_casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any, None]:
     """``maxload.direct.solve._casadi_functions`` as it was (a DM built from every output)."""
     import casadi as ca
 
@@ -251,7 +251,7 @@ def old_casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any]:
     jac_cb = _Numpy("direct_jac_g", [x_sp, p_sp], [g_sp, jac_sp], jac_fn)
     g_cb = _Numpy("direct_g", [x_sp], [g_sp], g_fn, jacobian=jac_cb)
     hess_cb = _Numpy("direct_hess_lag", [x_sp, p_sp, f_sp, g_sp], [hess_sp], hess_fn)
-    return g_cb, jac_cb, hess_cb
+    return g_cb, jac_cb, hess_cb, None  # no objective callback: the payload's is −m_p
 
 
 @contextlib.contextmanager
