@@ -34,8 +34,10 @@ the paper's Hamiltonian all the same: they are the value function's gradient in 
 which does not depend on how the control is parametrised.
 
 Hermite–Simpson: the same mapping is applied to the Simpson rows of each interval
-(``ψ ≈ −s λ^S_k / h``); the Hermite rows' multipliers are not used.  This is an
-estimate that has not been tested against the TPBVP.
+(``ψ ≈ −s λ^S_k / h``), the midpoints taking the interval's value; the Hermite rows'
+multipliers are not used.  Measured on Case 1 at 10 kg against the TPBVP (not pinned
+by a test): the largest costate error 6.7 % → 3.4 % of max |ψ| at 25 → 50 nodes (first
+order, as the trapezoidal estimate), J within 9e-6 → 5e-8 relative (fourth order).
 """
 
 from __future__ import annotations
