@@ -17,9 +17,13 @@ Two refinements of the printed rule:
   accepted; a failure warm-started from the best itself, or proved infeasible,
   is final.  A confirmation that turns out feasible resumes the loop with the
   jump 2e;
-* regrowth (``regrow=True``, the robust search): after a confirmation
-  overturned a failure, the jump doubles per feasible probe, up to the first
-  jump, instead of crawling up by 2e.
+* growth (``regrow=True``, the robust search): the jump doubles after every
+  feasible probe and halves after every failure, so that a limit many first
+  jumps above m_p,min takes a number of probes logarithmic in its size (the
+  printed rule keeps the first jump until the first failure).  A trial at or
+  above the lowest failure still halves the jump without a probe, so the
+  bracket closes as in Fig. 1, and every trial stays on the grid
+  m_p,min + k Δ/2^j.
 """
 
 from __future__ import annotations
@@ -76,8 +80,7 @@ class Fig1Bracket:
     ceiling : float [kg]
         payload_max: no trial above it; reaching it feasible ends the search.
     regrow
-        After a confirmation overturned a failure, double the jump per feasible
-        probe (up to the first jump).
+        Double the jump after every feasible probe (growth; module docstring).
     listener
         Called after every recorded probe with the probe and :attr:`bracket`.
 
@@ -98,8 +101,7 @@ class Fig1Bracket:
     at_ceiling : bool
         A feasible probe reached ``ceiling``.
     regrowing : bool
-        The jump grows back after feasible probes (``regrow`` and a failure was
-        overturned).
+        A confirmation overturned a failure (the loop resumed with the jump 2e).
     """
 
     def __init__(
@@ -199,14 +201,14 @@ class Fig1Bracket:
     def after_trial(self, trial: float, feasible: bool) -> None:
         """Fig. 1's step after the probe at ``trial`` [kg] (already recorded).
 
-        Feasible: the ceiling ends the search, else the jump grows back when
-        regrowing.  Failed: the jump is halved.
+        Feasible: the ceiling ends the search, else the jump doubles with
+        ``regrow``.  Failed: the jump is halved.
         """
         if feasible:
             if trial >= self.ceiling:
                 self.at_ceiling = True
-            elif self.regrowing:
-                self.jump = min(2.0 * self.jump, self.first_jump)
+            elif self.regrow:
+                self.jump = 2.0 * self.jump
         else:
             self.jump /= 2.0
 
@@ -227,12 +229,12 @@ class Fig1Bracket:
         """After the confirmation probe at ``value`` [kg]; whether the loop resumes.
 
         A failure overturned (feasible) resumes Fig. 1 from it with the jump 2e
-        (growing back with ``regrow``); a confirmed failure ends the search.
+        (growing with ``regrow``); a confirmed failure ends the search.
         """
         if not feasible:
             return False
         self.jump = RESTART_JUMPS * self.accuracy
-        self.regrowing = self.regrow
+        self.regrowing = True
         return True
 
     def start_on_grid(self) -> None:

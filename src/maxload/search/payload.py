@@ -16,11 +16,14 @@ proved, retried (:data:`RETRY_STRATEGIES`, :mod:`maxload.search.probe`).
 Retries are spent where a failure could end the search: on the first probe, on
 probes less than 2e above the best payload (the last jumps), on the
 confirmation of the bracket's upper end, and in the resumed search. A failure
-farther up only halves the jump, as in Fig. 1; when it ends up bounding the
-bracket it is confirmed from the best solution, with retries, before it
-counts; and after a failure has been overturned that way, the jump grows back
-(doubling per feasible probe, up to the first jump) instead of crawling up by
-2e.  ``robust=False`` is Fig. 1 as printed: the first solver failure counts.
+farther up is tried once more from the direct guess
+(:func:`~maxload.search.probe.direct_guess`) and otherwise halves the jump, as
+in Fig. 1; when it ends up bounding the bracket it is confirmed from the best
+solution, with retries, before it counts.  The jump grows: it doubles after
+every feasible probe and halves after every failure
+(:class:`~maxload.search.bracket.Fig1Bracket` with ``regrow``), so a limit far
+above m_p,min takes a number of probes logarithmic in it.  ``robust=False`` is
+Fig. 1 as printed: the first solver failure counts.
 
 Certification (the default, as ``maxload solve``)
 -------------------------------------------------
@@ -60,7 +63,12 @@ from maxload.search.outcomes import (
     Probe,
     SearchStatus,
 )
-from maxload.search.probe import BASE_BOUND_TOLERANCE, RETRY_STRATEGIES, evaluate_probe
+from maxload.search.probe import (
+    BASE_BOUND_TOLERANCE,
+    DIRECT_GUESS,
+    RETRY_STRATEGIES,
+    evaluate_probe,
+)
 from maxload.search.proofs import (
     DIRECT_NODES,
     DIRECT_PROOF_MARGIN,
@@ -170,12 +178,17 @@ class _Prober:
             or confirm
             or resumed
         )
-        near = near and not scout
+        if scout:
+            retries: tuple[str, ...] = ()
+        elif near:
+            retries = self.strategies
+        else:  # farther up: only the direct guess before it counts as not converged
+            retries = tuple(r for r in self.strategies if r == DIRECT_GUESS)
         p, sol, ver = evaluate_probe(
             self.task,
             mp,
             b.solution,
-            retries=self.strategies if near else (),
+            retries=retries,
             direct=self.direct,
             direct_first=resumed,
             prove=self.robust,

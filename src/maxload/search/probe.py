@@ -29,6 +29,7 @@ import logging
 import time
 from collections.abc import Sequence
 
+import maxload.direct as direct_method
 from maxload.errors import InvalidValueError
 from maxload.indirect.bvp import STRATEGIES, TPBVPResult, solve_tpbvp
 from maxload.search.outcomes import (
@@ -49,12 +50,43 @@ log = logging.getLogger(__name__)
 
 #: Relative tolerance on the base drive's bound [1].
 BASE_BOUND_TOLERANCE = 1e-6
+#: The retry from a guess built from a direct solution (:func:`direct_guess`).
+DIRECT_GUESS = "direct guess"
 #: Strategies a failed warm start is retried with, in this order (see maxload.indirect.bvp).
-RETRY_STRATEGIES = ("smoothed saturation", "fine mesh", "R continuation", "direct guess")
+RETRY_STRATEGIES = ("smoothed saturation", "fine mesh", "R continuation", DIRECT_GUESS)
 #: The first attempts a probe can make (``first`` of :func:`evaluate_probe`).
-FIRST_ATTEMPTS = ("warm start", "direct guess")
+FIRST_ATTEMPTS = ("warm start", DIRECT_GUESS)
 #: Status of an attempt that was not solved (the direct method had no guess).
 SKIPPED = "skipped"
+#: Name of the min-cost direct solver in :mod:`maxload.direct`, used when it exists.
+MIN_COST_SOLVER = "solve_min_cost"
+
+
+def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
+    """The direct solution a probe's ``"direct guess"`` starts from, or None.
+
+    The min-cost direct NLP at ``payload`` (``maxload.direct.solve_min_cost``,
+    whose multipliers give costate estimates) when the package has it, else the
+    max-payload NLP capped at ``payload`` (:meth:`DirectLimit.at`).  Either
+    offers ``tpbvp_guess(problem)``.  None without a direct method (``direct``
+    None) or when the NLP found no solution at ``payload``.
+
+    Parameters
+    ----------
+    task
+    payload : float [kg]
+    direct
+        The direct method of the search.
+    """
+    if direct is None:
+        return None
+    solver = getattr(direct_method, MIN_COST_SOLVER, None)
+    if solver is not None:
+        res = solver(task, payload)
+        if getattr(res, "success", False):
+            return res
+        log.info("min-cost direct NLP at %.4g kg failed; the max-payload NLP's guess", payload)
+    return direct.at(payload)
 
 
 def _check(
@@ -88,14 +120,14 @@ def retry_order(
     ``"base drive over its bound"``: ``"direct guess"`` only.  ``"direct guess"``
     is left out when the first attempt was already that (``direct_tried``).
     """
-    order = [r for r in retries if not (direct_tried and r == "direct guess")]
-    if direct_first and "direct guess" in order:
-        order.remove("direct guess")
-        order.insert(0, "direct guess")
+    order = [r for r in retries if not (direct_tried and r == DIRECT_GUESS)]
+    if direct_first and DIRECT_GUESS in order:
+        order.remove(DIRECT_GUESS)
+        order.insert(0, DIRECT_GUESS)
     if outcome == VERIFICATION_FAILED:
         return [r for r in order if r == "fine mesh"]
     if outcome == BASE_OVER:
-        return ["direct guess"] if "direct guess" in order else []
+        return [DIRECT_GUESS] if DIRECT_GUESS in order else []
     return order
 
 
@@ -184,7 +216,7 @@ def evaluate_probe(
 
     if first not in FIRST_ATTEMPTS:
         raise InvalidValueError("first", first, " or ".join(f'"{f}"' for f in FIRST_ATTEMPTS))
-    at = direct.at(payload) if first == "direct guess" and direct is not None else None
+    at = direct_guess(task, payload, direct) if first == "direct guess" else None
     if at is not None:
         sol, outcome, msg, ver, ratio = run("direct guess", at)
     else:
@@ -204,7 +236,7 @@ def evaluate_probe(
                 if direct is None or final_time is not None:
                     continue
                 ta = time.perf_counter()
-                g = direct.at(payload)
+                g = direct_guess(task, payload, direct)
                 if g is None:
                     attempts.append(
                         {
