@@ -141,3 +141,23 @@ def test_min_time_solution_verifies(single) -> None:
     sol = solve_tpbvp(single, 0.5, final_time=res.final_time * 0.9)
     # 10 % below the minimum time is not feasible
     assert not sol.success or not verify(sol, single.with_final_time(res.final_time * 0.9)).passed
+
+
+#: Motor strength of the far-limit test: the single link's bound times this [1].
+STRONG = 50.0
+#: Most probes the growing jump may take to the strong link's limit (the printed rule, whose
+#: jump stays at the first one until the first failure, needs one per 0.5 kg: about 160).
+STRONG_PROBES = 30
+
+
+def test_growing_jump_reaches_a_far_limit_in_few_probes(single) -> None:
+    doc = {**single.document, "name": "single-link-strong"}
+    doc["actuators"] = {"bound": [STRONG * U_MAX]}
+    strong = maxload.task.task_from_dict(doc)
+    closed = (STRONG * U_MAX * strong.final_time**2 / (4 * DTHETA) - I_LINK) / LENGTH**2
+    res = max_payload(strong, certify=False)
+    assert res.success and res.verification.passed
+    assert res.payload == pytest.approx(closed, rel=0.01)
+    assert len(res.history) <= STRONG_PROBES
+    fig1_probes = (closed - strong.search.payload_min) / strong.search.step
+    assert len(res.history) < fig1_probes / 4

@@ -23,7 +23,8 @@ Two refinements of the printed rule:
   printed rule keeps the first jump until the first failure).  A trial at or
   above the lowest failure still halves the jump without a probe, so the
   bracket closes as in Fig. 1, and every trial stays on the grid
-  m_p,min + k Δ/2^j.
+  m_p,min + k Δ/2^j.  The loop ends when the bracket is at most e wide (Fig. 1
+  stops when the jump falls below e: up to 2e).
 """
 
 from __future__ import annotations
@@ -190,13 +191,25 @@ class Fig1Bracket:
         if self.at_ceiling or self.best is None:
             return None, jump
         failed = self.failed
-        while jump >= self.accuracy:
+        while jump >= self.accuracy or (self.regrow and self._wide(failed, jump)):
             trial = round(min(self.best + jump, self.ceiling), GRID_DECIMALS)
             if trial >= failed - VALUE_MATCH or trial <= self.best:
                 jump /= 2.0
                 continue
             return trial, jump
         return None, jump
+
+    def _wide(self, failed: float, jump: float) -> bool:
+        """The bracket (best, ``failed``) is still wider than the accuracy (growth's stop).
+
+        Fig. 1 stops when the jump falls below e, which leaves a bracket up to
+        2e wide; with ``regrow`` the halving goes on until it is at most e.
+        """
+        return (
+            math.isfinite(failed)
+            and failed - self.best > self.accuracy + VALUE_MATCH
+            and (jump > VALUE_MATCH)
+        )
 
     def after_trial(self, trial: float, feasible: bool) -> None:
         """Fig. 1's step after the probe at ``trial`` [kg] (already recorded).
