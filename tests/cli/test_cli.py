@@ -30,6 +30,11 @@ from maxload.cli.main import STOP_ENV
 TASK = "single-link"
 TIMEOUT = 120  # [s] per command
 SERVER_TIMEOUT = 60  # [s] for `maxload play` to print its URL
+#: The task whose resumed search used to end lower than the uninterrupted one.
+RESUME_TASK = "wheeled-3link-strong"
+#: Probes before the interruption of that search (the failure showed after 10).
+RESUME_STOP = 10
+SLOW_TIMEOUT = 600  # [s] per command of the resume test on RESUME_TASK
 HAVE_VIZ = importlib.util.find_spec("maxload.show.viz") is not None
 #: Maximum payload of the single link, closed form (1/3 kg m² rod, 10 N m, quarter turn in 1 s).
 SINGLE_LINK_PAYLOAD = 10.0 / (4 * math.pi / 2) - 1.0 / 3.0
@@ -38,7 +43,7 @@ DIRECT_RTOL = 5e-3
 
 
 def run(
-    *args: str, env: dict | None = None, cwd: Path | None = None
+    *args: str, env: dict | None = None, cwd: Path | None = None, timeout: float = TIMEOUT
 ) -> subprocess.CompletedProcess:
     full_env = dict(os.environ)
     full_env.pop(STOP_ENV, None)
@@ -47,7 +52,7 @@ def run(
         [sys.executable, "-m", "maxload.cli", *args],
         capture_output=True,
         text=True,
-        timeout=TIMEOUT,
+        timeout=timeout,
         env=full_env,
         cwd=cwd,
     )
@@ -152,6 +157,32 @@ def test_resume_gives_the_uninterrupted_result(tmp_path, solved):
     assert again["status"] == "complete"
     assert again["payload"] == full["payload"]
     assert [p["value"] for p in again["probes"]] == [p["value"] for p in full["probes"]]
+    no_temp_files(out)
+
+
+def test_resume_keeps_the_answer_of_a_warm_started_chain(tmp_path):
+    """The resumed search warm-starts from the checkpoint's best mesh, not from a cold solve.
+
+    A cold solve at the best payload of an interrupted wheeled-3link-strong search
+    converges to another solution, from which the resumed search ended 28 % lower
+    (21.75 against 30.1 kg).  The uninterrupted search is the recorded one
+    (tests/data/recorded_searches.json, pinned by tests/search/test_recorded.py).
+    """
+    recorded = json.loads(
+        (Path(__file__).resolve().parents[1] / "data" / "recorded_searches.json").read_text()
+    )[f"{RESUME_TASK}/robust"]
+    out = tmp_path / "r3"
+    cmd = ("solve", RESUME_TASK, "--no-certify", "--out", str(out))
+    proc = run(*cmd, env={STOP_ENV: str(RESUME_STOP)}, timeout=SLOW_TIMEOUT)
+    assert proc.returncode == 130, proc.stderr
+    assert (out / "best_mesh.npz").is_file()
+    ok(run(*cmd, "--resume", timeout=SLOW_TIMEOUT))
+    again = summary(out)
+    assert again["status"] == "complete"
+    assert again["payload"] == pytest.approx(recorded["payload"], abs=1e-9)
+    assert [p["value"] for p in again["probes"]] == pytest.approx(
+        [v for v, _ in recorded["probes"]], abs=1e-9
+    )
     no_temp_files(out)
 
 

@@ -4,6 +4,13 @@
 (:func:`read_probes`); :class:`SearchCheckpoint` is the search callback that
 keeps it current.  A checkpoint records the task document it was made with, so
 a resume with another task (or a changed task file) is refused.
+
+Next to it, ``best_mesh.npz`` holds the mesh of the best feasible solution so
+far (solve_bvp's t, y and y', y in the solver's scaling; :func:`write_best_mesh`,
+rewritten whenever the best changes): a resumed search rebuilds that solution
+from it and warm-starts its next probes exactly as the interrupted search would
+have, instead of from a cold solve at the best payload (which converges to
+another solution and can end the resumed search lower).
 """
 
 from __future__ import annotations
@@ -15,14 +22,21 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from maxload._files import dumps, write_json
+import numpy as np
+
+from maxload._files import dumps, write_json, write_npz
 from maxload.errors import ResultFileError
-from maxload.results.names import PROBES_FILE, PROBES_SCHEMA
+from maxload.results.names import BEST_MESH_FILE, PROBES_FILE, PROBES_SCHEMA
 from maxload.results.summary import TaskRecord, now, probe_from_dict, probe_to_dict
 
 if TYPE_CHECKING:
+    from maxload.indirect.bvp import TPBVPResult
     from maxload.search.payload import Probe
     from maxload.task import Task
+
+#: Arrays of ``best_mesh.npz``: payload [kg], t_f [s], solve_bvp's x [s], y and yp (solver
+#: scaling), its rms residuals and iteration count.
+BEST_MESH_KEYS = ("payload", "final_time", "x", "y", "yp", "rms_residuals", "niter")
 
 
 def read_json(path: Path) -> Any:
@@ -106,6 +120,61 @@ def read_probes(directory: str | os.PathLike[str], task: Task | None = None) -> 
     return [probe_from_dict(p, str(path)) for p in probes]
 
 
+def write_best_mesh(directory: str | os.PathLike[str], solution: TPBVPResult) -> Path | None:
+    """Write the mesh of a search's best solution to ``best_mesh.npz`` (atomically).
+
+    Parameters
+    ----------
+    solution
+        The best feasible TPBVP solution; None is written when it has no
+        solve_bvp result (nothing to warm-start from).
+
+    Returns
+    -------
+    Path or None
+        The file written.
+    """
+    raw = getattr(solution, "raw", None)
+    if raw is None or getattr(raw, "yp", None) is None:
+        return None
+    rms = getattr(raw, "rms_residuals", None)
+    arrays = {
+        "payload": np.float64(solution.payload),
+        "final_time": np.float64(solution.final_time),
+        "x": np.asarray(raw.x, dtype=float),
+        "y": np.asarray(raw.y, dtype=float),
+        "yp": np.asarray(raw.yp, dtype=float),
+        "rms_residuals": np.asarray([] if rms is None else rms, dtype=float),
+        "niter": np.int64(getattr(raw, "niter", 0)),
+    }
+    return write_npz(Path(directory) / BEST_MESH_FILE, arrays)
+
+
+def read_best_mesh(directory: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The best solution's mesh of a checkpoint (:data:`BEST_MESH_KEYS`), or None.
+
+    None when the directory has no ``best_mesh.npz`` (a checkpoint written
+    before it existed, or before the first feasible probe).
+
+    Raises
+    ------
+    ResultFileError
+        The file is corrupt or lacks an array.
+    """
+    path = Path(directory) / BEST_MESH_FILE
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in BEST_MESH_KEYS}
+    except (OSError, ValueError, KeyError) as exc:
+        raise ResultFileError(f"{path}: not a best-solution mesh ({exc})") from None
+    data["payload"] = float(data["payload"])
+    data["final_time"] = float(data["final_time"])
+    data["niter"] = int(data["niter"])
+    return data
+
+
 class SearchCheckpoint:
     """A search callback that rewrites ``probes.json`` after every probe.
 
@@ -158,15 +227,22 @@ class SearchCheckpoint:
             payload=self.payload,
         )
 
+    def best(self, solution: TPBVPResult) -> None:
+        """Record a new best solution's mesh (``on_best`` of the search)."""
+        write_best_mesh(self.directory, solution)
+
     def __repr__(self) -> str:
         return f"SearchCheckpoint({str(self.directory)!r}, {len(self.probes)} probes)"
 
 
 __all__ = [
+    "BEST_MESH_KEYS",
     "SearchCheckpoint",
     "probe_from_dict",
     "probe_to_dict",
+    "read_best_mesh",
     "read_json",
     "read_probes",
+    "write_best_mesh",
     "write_probes",
 ]

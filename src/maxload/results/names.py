@@ -17,6 +17,8 @@ SUMMARY_FILE = "summary.json"
 TRAJECTORY_FILE = "trajectory.npz"
 DIRECT_TRAJECTORY_FILE = "direct_trajectory.npz"
 PROBES_FILE = "probes.json"
+#: The search checkpoint's best solution mesh (solve_bvp's t, y, y' in solver scaling).
+BEST_MESH_FILE = "best_mesh.npz"
 PLAYBACK_FILE = "playback.html"
 
 #: The kinds of run a result directory can hold.

@@ -44,7 +44,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from maxload.errors import InvalidValueError
 from maxload.search.bracket import GRID_DECIMALS, Evaluation, Fig1Bracket, grid_step
@@ -67,6 +68,7 @@ from maxload.search.probe import (
     BASE_BOUND_TOLERANCE,
     DIRECT_GUESS,
     RETRY_STRATEGIES,
+    check_solution,
     evaluate_probe,
 )
 from maxload.search.proofs import (
@@ -79,6 +81,7 @@ from maxload.search.proofs import (
     static_proof,
     static_shortfalls,
 )
+from maxload.search.resume import mesh_matches, solution_from_mesh
 from maxload.task import Task
 
 log = logging.getLogger(__name__)
@@ -112,8 +115,10 @@ class _Prober:
         strategies: tuple[str, ...],
         robust: bool,
         history: Sequence[Probe] | None,
+        best_mesh: Mapping[str, Any] | None = None,
     ) -> None:
         self.task = task
+        self.best_mesh = best_mesh
         self.bracket = bracket
         self.direct = direct
         self.strategies = strategies
@@ -121,8 +126,19 @@ class _Prober:
         self.done = {(round(p.value, REPLAY_DECIMALS), p.warm_start): p for p in (history or [])}
 
     def recompute_best(self) -> None:
-        """The best's solution after a replay (cold, else from the direct guess)."""
+        """The best's solution after a replay.
+
+        Rebuilt from the checkpoint's mesh of it when there is one (and it still
+        passes the feasibility test), else solved cold, else from the direct guess.
+        """
         b = self.bracket
+        if mesh_matches(self.best_mesh, b.best):
+            sol = solution_from_mesh(self.task, self.best_mesh)
+            outcome, _msg, ver, _ratio = check_solution(self.task, b.best, sol, None)
+            if outcome == FEASIBLE:
+                b.solution, b.verification = sol, ver
+                return
+            log.info("the checkpoint's best solution no longer passes (%s): solving", outcome)
         p, b.solution, b.verification = evaluate_probe(self.task, b.best, None)
         if not p.feasible and self.direct is not None:  # a direct-bracketing best, far from cold
             _p, b.solution, b.verification = evaluate_probe(
@@ -219,6 +235,8 @@ def max_payload(
     certify: bool = True,
     retries: Sequence[str] = RETRY_STRATEGIES,
     bracketing: str = "fig1",
+    best_mesh: Mapping[str, Any] | None = None,
+    on_best: Callable[[Any], None] | None = None,
 ) -> PayloadResult:
     """The Fig. 1 search for the maximum payload, robust to solver failures, certified.
 
@@ -260,6 +278,15 @@ def max_payload(
         whenever the two methods agree.  When that first probe fails, lower grid
         points are probed (see :func:`_direct_bracket`) and Fig. 1 continues
         from the first feasible one, or runs from m_p,min.
+    best_mesh
+        With ``history``: the mesh of the best feasible solution of the
+        interrupted search (:func:`maxload.results.checkpoint.read_best_mesh`);
+        that solution is rebuilt from it (:mod:`maxload.search.resume`) so the
+        resumed search warm-starts as the uninterrupted one.  None: the best is
+        solved again cold.
+    on_best
+        Called with the new best solution after every feasible probe that
+        solved (before ``callback``; the CLI's checkpoint writes its mesh).
 
     Returns
     -------
@@ -282,8 +309,17 @@ def max_payload(
     rule = "robust" if robust else "plain"
     direct = DirectLimit(task) if (robust or certify) else None
     t0 = time.perf_counter()
-    bracket = Fig1Bracket(mp_min, jump, e, mp_max, regrow=robust, listener=callback)
-    prober = _Prober(task, bracket, direct, strategies, robust, history)
+    listener = callback
+    if on_best is not None:
+
+        def listener(probe: Probe, br: tuple[float, float]) -> None:
+            if probe.feasible and bracket.solution is not None and bracket.best == probe.value:
+                on_best(bracket.solution)
+            if callback is not None:
+                callback(probe, br)
+
+    bracket = Fig1Bracket(mp_min, jump, e, mp_max, regrow=robust, listener=listener)
+    prober = _Prober(task, bracket, direct, strategies, robust, history, best_mesh)
 
     def direct_fields() -> dict:
         if direct is None or direct.result is None:

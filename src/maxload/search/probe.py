@@ -89,10 +89,14 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     return direct.at(payload)
 
 
-def _check(
+def check_solution(
     task: Task, payload: float, sol: TPBVPResult, final_time: float | None
 ) -> tuple[Outcome, str, Verification | None, float | None]:
-    """Outcome, message, verification and base-bound ratio of one TPBVP solution."""
+    """Outcome, message, verification and base-bound ratio of one TPBVP solution.
+
+    The feasibility test of a probe: converged, verified open loop, base drive
+    within its bound (``final_time``: another t_f [s], None for the task's).
+    """
     if not sol.success:
         return NOT_CONVERGED, sol.message, None, None
     t_task = task if final_time is None else task.with_final_time(final_time)
@@ -201,7 +205,7 @@ def evaluate_probe(
             continuation=g is None,
             strategy=strategy,
         )
-        outcome, msg, ver, ratio = _check(task, payload, sol, final_time)
+        outcome, msg, ver, ratio = check_solution(task, payload, sol, final_time)
         attempts.append(
             {
                 "strategy": strategy if g is not None or strategy != "warm start" else "cold start",

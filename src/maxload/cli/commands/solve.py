@@ -48,7 +48,7 @@ from maxload.cli.render import (
     summary_table,
 )
 from maxload.direct import DEFAULT_NODES
-from maxload.results.checkpoint import SearchCheckpoint, read_probes
+from maxload.results.checkpoint import SearchCheckpoint, read_best_mesh, read_probes
 from maxload.results.directory import (
     prepare_directory,
     write_direct_result,
@@ -56,6 +56,7 @@ from maxload.results.directory import (
     write_summary,
 )
 from maxload.results.names import (
+    BEST_MESH_FILE,
     DIRECT_TRAJECTORY_FILE,
     INTERRUPTED,
     PLAYBACK_FILE,
@@ -133,15 +134,23 @@ def run_search(
     check_rule(args)
     started = time.perf_counter()
     history = None
+    best_mesh = None
     if args.resume:
         if out is None:
             raise UsageError("--resume needs --out DIR (the directory of the interrupted search)")
         history = read_probes(out, task) if out.is_dir() else None
         if history is None:
             note(f"nothing to resume in {out}; starting a new search")
+        else:
+            best_mesh = read_best_mesh(out)
     if out is not None:
         prepare_directory(
-            out, task, "max-payload", resume=history is not None, command=command_line(args)
+            out,
+            task,
+            "max-payload",
+            resume=history is not None,
+            command=command_line(args),
+            stale=() if history is not None else (BEST_MESH_FILE,),
         )
     s = task.search
     progress = Progress(sys.stderr, "m_p", "kg", live=live(args))
@@ -170,6 +179,8 @@ def run_search(
             task,
             callback=callback,
             history=history,
+            best_mesh=best_mesh,
+            on_best=None if checkpoint is None else checkpoint.best,
             robust=not args.plain,
             certify=args.certify and not args.plain,
             bracketing=args.bracketing,
