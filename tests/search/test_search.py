@@ -161,3 +161,25 @@ def test_growing_jump_reaches_a_far_limit_in_few_probes(single) -> None:
     assert len(res.history) <= STRONG_PROBES
     fig1_probes = (closed - strong.search.payload_min) / strong.search.step
     assert len(res.history) < fig1_probes / 4
+
+
+#: Payload of the min-time labels test [kg]: the printed rule's bracket called 0.8125 s
+#: infeasible there, although the TPBVP at 0.8125 s converges and verifies.
+LABEL_PAYLOAD = 0.7
+#: The final time of that test [s].
+LABEL_TIME = 0.8125
+
+
+def test_min_time_retries_and_proves_before_a_time_counts_as_infeasible(single) -> None:
+    sol = solve_tpbvp(single, LABEL_PAYLOAD, final_time=LABEL_TIME)
+    assert sol.success and verify(sol, single.with_final_time(LABEL_TIME)).passed
+    res = min_time(single, LABEL_PAYLOAD)
+    assert res.success and res.final_time <= LABEL_TIME
+    closed = 2.0 * math.sqrt((I_LINK + LABEL_PAYLOAD * LENGTH**2) * DTHETA / U_MAX)
+    assert res.final_time >= closed * (1 - 1e-3)  # nothing beats bang-bang
+    best, failed = res.bracket
+    assert best - failed <= single.search.time_accuracy + 1e-12
+    for p in res.history:
+        if str(p.outcome) == "infeasible":
+            assert p.proof and p.value < closed  # a proof, and truly infeasible
+    assert not any(p.value >= LABEL_TIME and not p.feasible for p in res.history)
