@@ -78,7 +78,10 @@ def cmd_tpbvp(args: argparse.Namespace) -> int:
         summary = Summary.of_result(sol, task, **kwargs)
     print_summary(args, summary, f"result: {out}" if out is not None else "")
     if not sol.success:
-        note(f"TPBVP not converged at m_p = {args.payload:g} kg: {sol.message}")
+        note(
+            f"TPBVP not converged at m_p = {args.payload:g} kg (not proved infeasible): "
+            f"{sol.message}"
+        )
         return EXIT_INFEASIBLE
     if not ver.passed:
         note(f"verification failed: {ver.message}")
@@ -125,7 +128,7 @@ def cmd_min_time(args: argparse.Namespace) -> int:
         summary = Summary.of_result(res, task, **kwargs)
     print_summary(args, summary, f"result: {out}" if out is not None else "")
     if not res.success:
-        note(f"no feasible final time: {res.message}")
+        note(f"no final time converged and verified: {res.message}")
         return EXIT_INFEASIBLE
     return EXIT_OK
 

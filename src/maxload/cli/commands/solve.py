@@ -232,12 +232,38 @@ def run_direct(args: argparse.Namespace, task: Task) -> DirectRun:
 
 
 def direct_failure(res: DirectResult, ver: DirectVerification | None) -> str | None:
-    """Why a direct solution is no answer, for stderr (None when it is one)."""
+    """Why a direct solution is no answer, for stderr (None when it is one).
+
+    An NLP IPOPT did not solve is no answer (which proves nothing about the
+    payload); one it solved whose open-loop replay misses the tolerance says so,
+    with the replay's final error: see :func:`replay_miss`.
+    """
     if not res.success:
         return f"no feasible payload: NLP not solved: {res.message} (IPOPT status {res.status})"
-    if ver is not None and not ver.passed:
-        return f"verification failed: {ver.message}"
-    return None
+    return replay_miss(res, ver)
+
+
+def replay_miss(res: DirectResult, ver: DirectVerification | None) -> str | None:
+    """The message of a direct solution IPOPT solved whose replay fails (None when it passes)."""
+    if ver is None or ver.passed:
+        return None
+    from maxload.verification import FINAL_ERROR_TOLERANCE
+
+    return (
+        f"IPOPT solved the NLP (m_p = {res.payload:.4g} kg) but its open-loop replay misses "
+        f"the tolerance: final error {ver.final_error:.3g} (tolerance "
+        f"{FINAL_ERROR_TOLERANCE:g}); {ver.message}"
+    )
+
+
+def no_payload(res: PayloadResult) -> str:
+    """Why a search found no payload: proved infeasible, or only not converged."""
+    if res.bracket_proved:
+        return f"no feasible payload (proved): {one_line(res.message)}"
+    return (
+        "no payload converged and verified (not proved infeasible: the TPBVP did not "
+        f"converge): {one_line(res.message)}"
+    )
 
 
 def wants_plots(args: argparse.Namespace, out: Path | None) -> bool:
@@ -315,10 +341,12 @@ def solve_both(args: argparse.Namespace, task: Task, out: Path | None) -> int:
                     f"'{PROG} solve {args.task} --method direct --out DIR')"
                 )
     if not res.success:
-        note(f"indirect: no feasible payload: {one_line(res.message)}")
-    why = direct_failure(found["res"], found["ver"])
+        note(f"indirect: {no_payload(res)}")
+    direct = found["res"]
+    why = direct_failure(direct, found["ver"])
     if why is not None:
         note(f"direct: {one_line(why)}")
+    if not direct.success:  # both produced answers: exit 0 (a replay miss is reported above)
         code = EXIT_INFEASIBLE
     return code
 
@@ -341,7 +369,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         lines += figure_lines(write_plots(res.solution, task, out))
     print_summary(args, summary, "\n".join(lines))
     if not res.success:
-        note(f"no feasible payload: {one_line(res.message)}")
+        note(no_payload(res))
     return code
 
 
@@ -375,7 +403,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         lines.append(f"re-check:  {PROG} verify {shlex.quote(str(out))}")
         print_summary(args, summary, "\n".join(lines))
     if not res.success:
-        note(f"no feasible payload: {one_line(res.message)}")
+        note(no_payload(res))
     return code
 
 
