@@ -28,9 +28,10 @@ Fig. 1 as printed: the first solver failure counts.
 Certification (the default, as ``maxload solve``)
 -------------------------------------------------
 ``certify=True`` runs the direct method after the search; when its limit
-exceeds the indirect result by more than :data:`CERTIFY_GAP`, the indirect
-search resumes upward from the direct solution (bisection between the two,
-each probe also tried from a guess built from the direct solution), and the
+exceeds the indirect result by more than :data:`CERTIFY_GAP`, or by more than
+the accuracy e, the indirect search resumes upward from the direct solution
+(bisection between the two, each probe also tried from a guess built from the
+direct solution), and the
 result reports both figures, the gap left and its likely cause.
 
 Before searching, the task is checked at m_p,min (once:
@@ -261,8 +262,8 @@ def max_payload(
         the first solver failure counts.
     certify
         After the search, compare with the direct method; when its limit is more
-        than :data:`CERTIFY_GAP` above, resume the search upward from the
-        direct solution and report the gap and its likely cause.  False: the
+        than :data:`CERTIFY_GAP` (or the accuracy e) above, resume the search upward
+        from the direct solution and report the gap and its likely cause.  False: the
         uncertified search (``maxload solve --no-certify``; ``--plain`` implies it).
     retries
         The retry strategies, in order (default :data:`RETRY_STRATEGIES`).
@@ -452,7 +453,7 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
             "gap_message": "not certified: the direct method did not converge",
         }
     resumed_from = len(probes)
-    if direct.payload > indirect * (1.0 + CERTIFY_GAP):
+    if direct.payload > indirect * (1.0 + CERTIFY_GAP) or direct.payload - indirect > e:
         log.info(
             "certify: direct %.4g kg > indirect %.4g kg; resuming from the direct solution",
             direct.payload,
