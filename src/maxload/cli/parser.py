@@ -142,8 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--plain",
         action="store_true",
         default=False,
-        help="the paper's Fig. 1 rule: the first solver failure counts (no retries, no "
-        "proofs of infeasibility, no certification)",
+        help="the paper's Fig. 1 rule: a fixed first jump, halved after each failure; the "
+        "first solver failure at a payload counts (no retries, no proofs of infeasibility, "
+        "no certification), except that the failure bounding the final bracket is solved "
+        "once more from the best solution when it was warm-started from a smaller payload",
     )
     search_rule.add_argument(
         "--bracketing",
