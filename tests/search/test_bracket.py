@@ -108,14 +108,17 @@ def test_a_solver_failure_is_overturned_by_the_confirmation() -> None:
     assert b.failures == {6.0: 2.0, 7.5: 7.25}  # the latest failure at a value is kept
 
 
-def test_regrowth_doubles_the_jump_after_an_overturned_failure() -> None:
+def test_growth_doubles_the_jump_and_retries_a_stale_failure_at_once() -> None:
     b = Fig1Bracket(START, JUMP, E, 50.0, regrow=True)
-    oracle, _ = oracle_for(b, spurious_once(6.0))
+    oracle, calls = oracle_for(b, spurious_once(6.0))
     b.run(oracle)
-    # after the confirmation at 6: jump 0.5 → 6.5, doubled to 1 → 7.5 fails, 0.5 → 7.0,
-    # doubled to 1 (8 and 7.5 are at or above the failure: halved) → 7.25
-    assert values(b) == [2.0, 6.0, 4.0, 5.0, 5.5, 5.75, 6.0, 6.5, 7.5, 7.0, 7.25, 7.5]
-    assert b.regrowing and b.bracket == (7.25, 7.5)
+    # 6 fails (from 2), 4 feasible: the next trial 8 reaches the failure, which was warm-
+    # started from below the best, so 6 is tried again from 4 (feasible); the jump doubles
+    # to 8 → 14 fails, 10 and 8 fail, 7 feasible, 8 again from 7 fails, 7.5 fails, 7.25,
+    # and 7.5 again from 7.25 (the bracket is then e wide)
+    assert values(b) == [2.0, 6.0, 4.0, 6.0, 14.0, 10.0, 8.0, 7.0, 8.0, 7.5, 7.25, 7.5]
+    assert [v for v, c in calls if c] == [6.0, 8.0, 7.5]
+    assert b.bracket == (7.25, 7.5) and b.failed - b.best <= E
 
 
 def test_ceiling_ends_the_search_feasible() -> None:

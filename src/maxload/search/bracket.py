@@ -24,7 +24,9 @@ Two refinements of the printed rule:
   above the lowest failure still halves the jump without a probe, so the
   bracket closes as in Fig. 1, and every trial stays on the grid
   m_p,min + k Δ/2^j.  The loop ends when the bracket is at most e wide (Fig. 1
-  stops when the jump falls below e: up to 2e).
+  stops when the jump falls below e: up to 2e).  A trial that would reach an
+  unproved failure warm-started from below the current best probes that
+  failure again from the best (with retries) instead of halving the jump.
 """
 
 from __future__ import annotations
@@ -193,11 +195,27 @@ class Fig1Bracket:
         failed = self.failed
         while jump >= self.accuracy or (self.regrow and self._wide(failed, jump)):
             trial = round(min(self.best + jump, self.ceiling), GRID_DECIMALS)
+            if trial >= failed - VALUE_MATCH and self._stale(failed):
+                return failed, jump  # growth: try the failure again from the new best
             if trial >= failed - VALUE_MATCH or trial <= self.best:
                 jump /= 2.0
                 continue
             return trial, jump
         return None, jump
+
+    def _stale(self, failed: float) -> bool:
+        """With ``regrow``: the failure at ``failed`` is unproved, warm-started below the best.
+
+        A trial that would reach it probes it again from the best (a confirmation
+        before the jump halves): a failure warm-started from farther below is
+        often the warm start's, not the payload's.
+        """
+        return (
+            self.regrow
+            and math.isfinite(failed)
+            and failed not in self.proved
+            and self.failures.get(failed) != self.best
+        )
 
     def _wide(self, failed: float, jump: float) -> bool:
         """The bracket (best, ``failed``) is still wider than the accuracy (growth's stop).
@@ -277,9 +295,14 @@ class Fig1Bracket:
         return self.record(*oracle(value, confirm))
 
     def loop(self, oracle: Oracle) -> None:
-        """Fig. 1's inner loop from the best: grow while feasible, halve after a failure."""
+        """Fig. 1's inner loop from the best: grow while feasible, halve after a failure.
+
+        With ``regrow``, a trial at a failure tried again from the new best is a
+        confirmation (``confirm=True`` to the oracle).
+        """
         while (trial := self.next_trial()) is not None:
-            self.after_trial(trial, self.probe(oracle, trial))
+            again = trial in self.failures
+            self.after_trial(trial, self.probe(oracle, trial, confirm=again))
 
     def run(self, oracle: Oracle, *, from_start: bool = True) -> Fig1Bracket:
         """The whole search: the start, Fig. 1's loop, and confirmations of its failures.

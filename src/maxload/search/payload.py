@@ -90,6 +90,9 @@ log = logging.getLogger(__name__)
 #: certify: a direct limit more than this fraction above the indirect result resumes the
 #: search and is reported as a gap [1].
 CERTIFY_GAP = 0.02
+#: certify: the resumed bisection between the indirect result and the direct limit ends
+#: when its bracket is at most this many accuracies e wide [1].
+CERTIFY_WIDTH = 0.25
 #: Bracketing rules of :func:`max_payload`.
 BRACKETINGS = ("fig1", "direct")
 #: Probes closer than this many accuracies e above the best get the retries [1].
@@ -463,7 +466,7 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
         # each probe warm-started from the best TPBVP solution, then from the direct one
         lo, hi = indirect, direct.payload
         trial = round(hi - 0.5 * e, GRID_DECIMALS)
-        while trial > lo and hi - lo > e:
+        while trial > lo and hi - lo > CERTIFY_WIDTH * e:
             if prober.at(trial, resumed=True):
                 lo = trial
             else:
