@@ -257,9 +257,15 @@ def replay_miss(res: DirectResult, ver: DirectVerification | None) -> str | None
 
 
 def no_payload(res: PayloadResult) -> str:
-    """Why a search found no payload: proved infeasible, or only not converged."""
-    if res.bracket_proved:
-        return f"no feasible payload (proved): {one_line(res.message)}"
+    """Why a search found no payload: proved or diagnosed infeasible, or only not converged.
+
+    The diagnosis (an actuator short of the torque the motion needs, needed vs
+    available) is evidence the message states; without a proof or a shortfall
+    the TPBVP only did not converge, and the message says that.
+    """
+    diag = res.diagnosis
+    if res.bracket_proved or (diag is not None and diag.shortfalls):
+        return f"no feasible payload: {one_line(res.message)}"
     return (
         "no payload converged and verified (not proved infeasible: the TPBVP did not "
         f"converge): {one_line(res.message)}"
