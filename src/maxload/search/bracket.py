@@ -35,7 +35,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from maxload.search.outcomes import INFEASIBLE, Probe
+from maxload.search.outcomes import INFEASIBLE, UNPROVEN, Probe
 
 #: Decimals trial values are rounded to, so that the grid m_p,min + k Δ/2^j is exact.
 GRID_DECIMALS = 10
@@ -99,6 +99,9 @@ class Fig1Bracket:
         Failed value [kg] → value its probe was warm-started from (None: cold).
     proved : set of float
         Failed values proved infeasible.
+    unsolved : set of float
+        Failed values whose last probe was a solver failure (not converged or
+        verification failed), not a converged answer such as the base drive's.
     history : list of Probe
         Every recorded probe, in order.
     at_ceiling : bool
@@ -129,6 +132,7 @@ class Fig1Bracket:
         self.verification: Any = None
         self.failures: dict[float, float | None] = {}
         self.proved: set[float] = set()
+        self.unsolved: set[float] = set()
         self.history: list[Probe] = []
         self.at_ceiling = False
         self.regrowing = False
@@ -171,6 +175,10 @@ class Fig1Bracket:
             self.failures[value] = probe.warm_start
             if probe.outcome == INFEASIBLE:
                 self.proved.add(value)
+            if probe.outcome in UNPROVEN:
+                self.unsolved.add(value)
+            else:
+                self.unsolved.discard(value)
         if self.listener is not None:
             self.listener(probe, self.bracket)
         return probe.feasible
@@ -204,7 +212,7 @@ class Fig1Bracket:
         return None, jump
 
     def _stale(self, failed: float) -> bool:
-        """With ``regrow``: the failure at ``failed`` is unproved, warm-started below the best.
+        """With ``regrow``: the failure at ``failed`` is a solver's, warm-started below the best.
 
         A trial that would reach it probes it again from the best (a confirmation
         before the jump halves): a failure warm-started from farther below is
@@ -212,7 +220,7 @@ class Fig1Bracket:
         """
         return (
             self.regrow
-            and math.isfinite(failed)
+            and failed in self.unsolved
             and failed not in self.proved
             and self.failures.get(failed) != self.best
         )
