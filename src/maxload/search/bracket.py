@@ -106,6 +106,9 @@ class Fig1Bracket:
         Every recorded probe, in order.
     at_ceiling : bool
         A feasible probe reached ``ceiling``.
+    tighten : bool
+        Halve until the bracket is at most e wide (``regrow``; not after
+        :meth:`start_on_grid`, whose bracket is one step of Fig. 1's final grid).
     regrowing : bool
         A confirmation overturned a failure (the loop resumed with the jump 2e).
     """
@@ -133,6 +136,7 @@ class Fig1Bracket:
         self.failures: dict[float, float | None] = {}
         self.proved: set[float] = set()
         self.unsolved: set[float] = set()
+        self.tighten = self.regrow
         self.history: list[Probe] = []
         self.at_ceiling = False
         self.regrowing = False
@@ -231,11 +235,9 @@ class Fig1Bracket:
         Fig. 1 stops when the jump falls below e, which leaves a bracket up to
         2e wide; with ``regrow`` the halving goes on until it is at most e.
         """
-        return (
-            math.isfinite(failed)
-            and failed - self.best > self.accuracy + VALUE_MATCH
-            and (jump > VALUE_MATCH)
-        )
+        if not self.tighten or not math.isfinite(failed):
+            return False
+        return failed - self.best > self.accuracy + VALUE_MATCH and jump > VALUE_MATCH
 
     def after_trial(self, trial: float, feasible: bool) -> None:
         """Fig. 1's step after the probe at ``trial`` [kg] (already recorded).
@@ -283,6 +285,7 @@ class Fig1Bracket:
         it fits below the lowest failure (or the ceiling, when no failure is above
         the best: the jump stays finite); a best at the ceiling ends the search.
         """
+        self.tighten = False
         self.jump = grid_step(self.first_jump, self.accuracy)
         while 2.0 * self.jump < min(self.failed, self.ceiling) - self.best:
             self.jump *= 2.0

@@ -367,6 +367,11 @@ def max_payload(
         msg = f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg" + (
             ", upper end proved infeasible)" if bracket.bracket_proved else ")"
         )
+        if f - best > e + GRID_TOLERANCE:
+            msg += (
+                f"; wider than the accuracy {e:g} kg: one step of Fig. 1's final grid "
+                f"({grid_step(jump, e):g} kg, the smallest jump ≥ e)"
+            )
     else:
         msg = f"payload_max {mp_max:g} kg reached and still feasible"
     if cert.get("gap_message"):
