@@ -369,8 +369,8 @@ def max_payload(
         )
         if f - best > e + GRID_TOLERANCE:
             msg += (
-                f"; wider than the accuracy {e:g} kg: one step of Fig. 1's final grid "
-                f"({grid_step(jump, e):g} kg, the smallest jump ≥ e)"
+                f"; wider than the accuracy {e:g} kg: Fig. 1 stops when its jump falls "
+                f"below e (its smallest jump ≥ e is {grid_step(jump, e):g} kg)"
             )
     else:
         msg = f"payload_max {mp_max:g} kg reached and still feasible"
