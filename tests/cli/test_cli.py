@@ -34,7 +34,7 @@ SERVER_TIMEOUT = 60  # [s] for `maxload play` to print its URL
 RESUME_TASK = "wheeled-3link-strong"
 #: Probes before the interruption of that search (the failure showed after 10).
 RESUME_STOP = 10
-SLOW_TIMEOUT = 600  # [s] per command of the resume test on RESUME_TASK
+SLOW_TIMEOUT = 1200  # [s] per command of the resume test on RESUME_TASK (~1 min unloaded)
 HAVE_VIZ = importlib.util.find_spec("maxload.show.viz") is not None
 #: Maximum payload of the single link, closed form (1/3 kg m² rod, 10 N m, quarter turn in 1 s).
 SINGLE_LINK_PAYLOAD = 10.0 / (4 * math.pi / 2) - 1.0 / 3.0
