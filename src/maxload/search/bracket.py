@@ -17,9 +17,16 @@ Two refinements of the printed rule:
   accepted; a failure warm-started from the best itself, or proved infeasible,
   is final.  A confirmation that turns out feasible resumes the loop with the
   jump 2e;
-* regrowth (``regrow=True``, the robust search): after a confirmation
-  overturned a failure, the jump doubles per feasible probe, up to the first
-  jump, instead of crawling up by 2e.
+* growth (``regrow=True``, the robust search): the jump doubles after every
+  feasible probe and halves after every failure, so that a limit many first
+  jumps above m_p,min takes a number of probes logarithmic in its size (the
+  printed rule keeps the first jump until the first failure).  A trial at or
+  above the lowest failure still halves the jump without a probe, so the
+  bracket closes as in Fig. 1, and every trial stays on the grid
+  m_p,min + k Δ/2^j.  The loop ends when the bracket is at most e wide (Fig. 1
+  stops when the jump falls below e: up to 2e).  A trial that would reach an
+  unproved failure warm-started from below the current best probes that
+  failure again from the best (with retries) instead of halving the jump.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from maxload.search.outcomes import INFEASIBLE, Probe
+from maxload.search.outcomes import INFEASIBLE, UNPROVEN, Probe
 
 #: Decimals trial values are rounded to, so that the grid m_p,min + k Δ/2^j is exact.
 GRID_DECIMALS = 10
@@ -76,8 +83,7 @@ class Fig1Bracket:
     ceiling : float [kg]
         payload_max: no trial above it; reaching it feasible ends the search.
     regrow
-        After a confirmation overturned a failure, double the jump per feasible
-        probe (up to the first jump).
+        Double the jump after every feasible probe (growth; module docstring).
     listener
         Called after every recorded probe with the probe and :attr:`bracket`.
 
@@ -93,13 +99,18 @@ class Fig1Bracket:
         Failed value [kg] → value its probe was warm-started from (None: cold).
     proved : set of float
         Failed values proved infeasible.
+    unsolved : set of float
+        Failed values whose last probe was a solver failure (not converged or
+        verification failed), not a converged answer such as the base drive's.
     history : list of Probe
         Every recorded probe, in order.
     at_ceiling : bool
         A feasible probe reached ``ceiling``.
+    tighten : bool
+        Halve until the bracket is at most e wide (``regrow``; not after
+        :meth:`start_on_grid`, whose bracket is one step of Fig. 1's final grid).
     regrowing : bool
-        The jump grows back after feasible probes (``regrow`` and a failure was
-        overturned).
+        A confirmation overturned a failure (the loop resumed with the jump 2e).
     """
 
     def __init__(
@@ -124,6 +135,8 @@ class Fig1Bracket:
         self.verification: Any = None
         self.failures: dict[float, float | None] = {}
         self.proved: set[float] = set()
+        self.unsolved: set[float] = set()
+        self.tighten = self.regrow
         self.history: list[Probe] = []
         self.at_ceiling = False
         self.regrowing = False
@@ -166,6 +179,10 @@ class Fig1Bracket:
             self.failures[value] = probe.warm_start
             if probe.outcome == INFEASIBLE:
                 self.proved.add(value)
+            if probe.outcome in UNPROVEN:
+                self.unsolved.add(value)
+            else:
+                self.unsolved.discard(value)
         if self.listener is not None:
             self.listener(probe, self.bracket)
         return probe.feasible
@@ -188,25 +205,51 @@ class Fig1Bracket:
         if self.at_ceiling or self.best is None:
             return None, jump
         failed = self.failed
-        while jump >= self.accuracy:
+        while jump >= self.accuracy or (self.regrow and self._wide(failed, jump)):
             trial = round(min(self.best + jump, self.ceiling), GRID_DECIMALS)
+            if trial >= failed - VALUE_MATCH and self._stale(failed):
+                return failed, jump  # growth: try the failure again from the new best
             if trial >= failed - VALUE_MATCH or trial <= self.best:
                 jump /= 2.0
                 continue
             return trial, jump
         return None, jump
 
+    def _stale(self, failed: float) -> bool:
+        """With ``regrow``: the failure at ``failed`` is a solver's, warm-started below the best.
+
+        A trial that would reach it probes it again from the best (a confirmation
+        before the jump halves): a failure warm-started from farther below is
+        often the warm start's, not the payload's.
+        """
+        return (
+            self.regrow
+            and failed in self.unsolved
+            and failed not in self.proved
+            and self.failures.get(failed) != self.best
+        )
+
+    def _wide(self, failed: float, jump: float) -> bool:
+        """The bracket (best, ``failed``) is still wider than the accuracy (growth's stop).
+
+        Fig. 1 stops when the jump falls below e, which leaves a bracket up to
+        2e wide; with ``regrow`` the halving goes on until it is at most e.
+        """
+        if not self.tighten or not math.isfinite(failed):
+            return False
+        return failed - self.best > self.accuracy + VALUE_MATCH and jump > VALUE_MATCH
+
     def after_trial(self, trial: float, feasible: bool) -> None:
         """Fig. 1's step after the probe at ``trial`` [kg] (already recorded).
 
-        Feasible: the ceiling ends the search, else the jump grows back when
-        regrowing.  Failed: the jump is halved.
+        Feasible: the ceiling ends the search, else the jump doubles with
+        ``regrow``.  Failed: the jump is halved.
         """
         if feasible:
             if trial >= self.ceiling:
                 self.at_ceiling = True
-            elif self.regrowing:
-                self.jump = min(2.0 * self.jump, self.first_jump)
+            elif self.regrow:
+                self.jump = 2.0 * self.jump
         else:
             self.jump /= 2.0
 
@@ -227,12 +270,12 @@ class Fig1Bracket:
         """After the confirmation probe at ``value`` [kg]; whether the loop resumes.
 
         A failure overturned (feasible) resumes Fig. 1 from it with the jump 2e
-        (growing back with ``regrow``); a confirmed failure ends the search.
+        (growing with ``regrow``); a confirmed failure ends the search.
         """
         if not feasible:
             return False
         self.jump = RESTART_JUMPS * self.accuracy
-        self.regrowing = self.regrow
+        self.regrowing = True
         return True
 
     def start_on_grid(self) -> None:
@@ -242,6 +285,7 @@ class Fig1Bracket:
         it fits below the lowest failure (or the ceiling, when no failure is above
         the best: the jump stays finite); a best at the ceiling ends the search.
         """
+        self.tighten = False
         self.jump = grid_step(self.first_jump, self.accuracy)
         while 2.0 * self.jump < min(self.failed, self.ceiling) - self.best:
             self.jump *= 2.0
@@ -262,9 +306,14 @@ class Fig1Bracket:
         return self.record(*oracle(value, confirm))
 
     def loop(self, oracle: Oracle) -> None:
-        """Fig. 1's inner loop from the best: grow while feasible, halve after a failure."""
+        """Fig. 1's inner loop from the best: grow while feasible, halve after a failure.
+
+        With ``regrow``, a trial at a failure tried again from the new best is a
+        confirmation (``confirm=True`` to the oracle).
+        """
         while (trial := self.next_trial()) is not None:
-            self.after_trial(trial, self.probe(oracle, trial))
+            again = trial in self.failures
+            self.after_trial(trial, self.probe(oracle, trial, confirm=again))
 
     def run(self, oracle: Oracle, *, from_start: bool = True) -> Fig1Bracket:
         """The whole search: the start, Fig. 1's loop, and confirmations of its failures.

@@ -16,18 +16,22 @@ proved, retried (:data:`RETRY_STRATEGIES`, :mod:`maxload.search.probe`).
 Retries are spent where a failure could end the search: on the first probe, on
 probes less than 2e above the best payload (the last jumps), on the
 confirmation of the bracket's upper end, and in the resumed search. A failure
-farther up only halves the jump, as in Fig. 1; when it ends up bounding the
-bracket it is confirmed from the best solution, with retries, before it
-counts; and after a failure has been overturned that way, the jump grows back
-(doubling per feasible probe, up to the first jump) instead of crawling up by
-2e.  ``robust=False`` is Fig. 1 as printed: the first solver failure counts.
+farther up is tried once more from the direct guess
+(:func:`~maxload.search.probe.direct_guess`) and otherwise halves the jump, as
+in Fig. 1; when it ends up bounding the bracket it is confirmed from the best
+solution, with retries, before it counts.  The jump grows: it doubles after
+every feasible probe and halves after every failure
+(:class:`~maxload.search.bracket.Fig1Bracket` with ``regrow``), so a limit far
+above m_p,min takes a number of probes logarithmic in it.  ``robust=False`` is
+Fig. 1 as printed: the first solver failure counts.
 
 Certification (the default, as ``maxload solve``)
 -------------------------------------------------
 ``certify=True`` runs the direct method after the search; when its limit
-exceeds the indirect result by more than :data:`CERTIFY_GAP`, the indirect
-search resumes upward from the direct solution (bisection between the two,
-each probe also tried from a guess built from the direct solution), and the
+exceeds the indirect result by more than :data:`CERTIFY_GAP`, or by more than
+the accuracy e, the indirect search resumes upward from the direct solution
+(bisection between the two, each probe also tried from a guess built from the
+direct solution), and the
 result reports both figures, the gap left and its likely cause.
 
 Before searching, the task is checked at m_p,min (once:
@@ -41,7 +45,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from maxload.errors import InvalidValueError
 from maxload.search.bracket import GRID_DECIMALS, Evaluation, Fig1Bracket, grid_step
@@ -60,7 +65,13 @@ from maxload.search.outcomes import (
     Probe,
     SearchStatus,
 )
-from maxload.search.probe import BASE_BOUND_TOLERANCE, RETRY_STRATEGIES, evaluate_probe
+from maxload.search.probe import (
+    BASE_BOUND_TOLERANCE,
+    DIRECT_GUESS,
+    RETRY_STRATEGIES,
+    check_solution,
+    evaluate_probe,
+)
 from maxload.search.proofs import (
     DIRECT_NODES,
     DIRECT_PROOF_MARGIN,
@@ -71,6 +82,7 @@ from maxload.search.proofs import (
     static_proof,
     static_shortfalls,
 )
+from maxload.search.resume import mesh_matches, solution_from_mesh
 from maxload.task import Task
 
 log = logging.getLogger(__name__)
@@ -78,6 +90,9 @@ log = logging.getLogger(__name__)
 #: certify: a direct limit more than this fraction above the indirect result resumes the
 #: search and is reported as a gap [1].
 CERTIFY_GAP = 0.02
+#: certify: the resumed bisection between the indirect result and the direct limit ends
+#: when its bracket is at most this many accuracies e wide [1].
+CERTIFY_WIDTH = 0.25
 #: Bracketing rules of :func:`max_payload`.
 BRACKETINGS = ("fig1", "direct")
 #: Probes closer than this many accuracies e above the best get the retries [1].
@@ -104,8 +119,10 @@ class _Prober:
         strategies: tuple[str, ...],
         robust: bool,
         history: Sequence[Probe] | None,
+        best_mesh: Mapping[str, Any] | None = None,
     ) -> None:
         self.task = task
+        self.best_mesh = best_mesh
         self.bracket = bracket
         self.direct = direct
         self.strategies = strategies
@@ -113,8 +130,19 @@ class _Prober:
         self.done = {(round(p.value, REPLAY_DECIMALS), p.warm_start): p for p in (history or [])}
 
     def recompute_best(self) -> None:
-        """The best's solution after a replay (cold, else from the direct guess)."""
+        """The best's solution after a replay.
+
+        Rebuilt from the checkpoint's mesh of it when there is one (and it still
+        passes the feasibility test), else solved cold, else from the direct guess.
+        """
         b = self.bracket
+        if mesh_matches(self.best_mesh, b.best):
+            sol = solution_from_mesh(self.task, self.best_mesh)
+            outcome, _msg, ver, _ratio = check_solution(self.task, b.best, sol, None)
+            if outcome == FEASIBLE:
+                b.solution, b.verification = sol, ver
+                return
+            log.info("the checkpoint's best solution no longer passes (%s): solving", outcome)
         p, b.solution, b.verification = evaluate_probe(self.task, b.best, None)
         if not p.feasible and self.direct is not None:  # a direct-bracketing best, far from cold
             _p, b.solution, b.verification = evaluate_probe(
@@ -170,12 +198,17 @@ class _Prober:
             or confirm
             or resumed
         )
-        near = near and not scout
+        if scout:
+            retries: tuple[str, ...] = ()
+        elif near:
+            retries = self.strategies
+        else:  # farther up: only the direct guess before it counts as not converged
+            retries = tuple(r for r in self.strategies if r == DIRECT_GUESS)
         p, sol, ver = evaluate_probe(
             self.task,
             mp,
             b.solution,
-            retries=self.strategies if near else (),
+            retries=retries,
             direct=self.direct,
             direct_first=resumed,
             prove=self.robust,
@@ -206,6 +239,8 @@ def max_payload(
     certify: bool = True,
     retries: Sequence[str] = RETRY_STRATEGIES,
     bracketing: str = "fig1",
+    best_mesh: Mapping[str, Any] | None = None,
+    on_best: Callable[[Any], None] | None = None,
 ) -> PayloadResult:
     """The Fig. 1 search for the maximum payload, robust to solver failures, certified.
 
@@ -230,8 +265,8 @@ def max_payload(
         the first solver failure counts.
     certify
         After the search, compare with the direct method; when its limit is more
-        than :data:`CERTIFY_GAP` above, resume the search upward from the
-        direct solution and report the gap and its likely cause.  False: the
+        than :data:`CERTIFY_GAP` (or the accuracy e) above, resume the search upward
+        from the direct solution and report the gap and its likely cause.  False: the
         uncertified search (``maxload solve --no-certify``; ``--plain`` implies it).
     retries
         The retry strategies, in order (default :data:`RETRY_STRATEGIES`).
@@ -247,6 +282,15 @@ def max_payload(
         whenever the two methods agree.  When that first probe fails, lower grid
         points are probed (see :func:`_direct_bracket`) and Fig. 1 continues
         from the first feasible one, or runs from m_p,min.
+    best_mesh
+        With ``history``: the mesh of the best feasible solution of the
+        interrupted search (:func:`maxload.results.checkpoint.read_best_mesh`);
+        that solution is rebuilt from it (:mod:`maxload.search.resume`) so the
+        resumed search warm-starts as the uninterrupted one.  None: the best is
+        solved again cold.
+    on_best
+        Called with the new best solution after every feasible probe that
+        solved (before ``callback``; the CLI's checkpoint writes its mesh).
 
     Returns
     -------
@@ -269,8 +313,17 @@ def max_payload(
     rule = "robust" if robust else "plain"
     direct = DirectLimit(task) if (robust or certify) else None
     t0 = time.perf_counter()
-    bracket = Fig1Bracket(mp_min, jump, e, mp_max, regrow=robust, listener=callback)
-    prober = _Prober(task, bracket, direct, strategies, robust, history)
+    listener = callback
+    if on_best is not None:
+
+        def listener(probe: Probe, br: tuple[float, float]) -> None:
+            if probe.feasible and bracket.solution is not None and bracket.best == probe.value:
+                on_best(bracket.solution)
+            if callback is not None:
+                callback(probe, br)
+
+    bracket = Fig1Bracket(mp_min, jump, e, mp_max, regrow=robust, listener=listener)
+    prober = _Prober(task, bracket, direct, strategies, robust, history, best_mesh)
 
     def direct_fields() -> dict:
         if direct is None or direct.result is None:
@@ -314,6 +367,11 @@ def max_payload(
         msg = f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg" + (
             ", upper end proved infeasible)" if bracket.bracket_proved else ")"
         )
+        if f - best > e + GRID_TOLERANCE:
+            msg += (
+                f"; wider than the accuracy {e:g} kg: Fig. 1 stops when its jump falls "
+                f"below e (its smallest jump ≥ e is {grid_step(jump, e):g} kg)"
+            )
     else:
         msg = f"payload_max {mp_max:g} kg reached and still feasible"
     if cert.get("gap_message"):
@@ -403,7 +461,7 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
             "gap_message": "not certified: the direct method did not converge",
         }
     resumed_from = len(probes)
-    if direct.payload > indirect * (1.0 + CERTIFY_GAP):
+    if direct.payload > indirect * (1.0 + CERTIFY_GAP) or direct.payload - indirect > e:
         log.info(
             "certify: direct %.4g kg > indirect %.4g kg; resuming from the direct solution",
             direct.payload,
@@ -413,7 +471,7 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
         # each probe warm-started from the best TPBVP solution, then from the direct one
         lo, hi = indirect, direct.payload
         trial = round(hi - 0.5 * e, GRID_DECIMALS)
-        while trial > lo and hi - lo > e:
+        while trial > lo and hi - lo > CERTIFY_WIDTH * e:
             if prober.at(trial, resumed=True):
                 lo = trial
             else:

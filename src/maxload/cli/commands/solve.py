@@ -48,7 +48,7 @@ from maxload.cli.render import (
     summary_table,
 )
 from maxload.direct import DEFAULT_NODES
-from maxload.results.checkpoint import SearchCheckpoint, read_probes
+from maxload.results.checkpoint import SearchCheckpoint, read_best_mesh, read_probes
 from maxload.results.directory import (
     prepare_directory,
     write_direct_result,
@@ -56,6 +56,7 @@ from maxload.results.directory import (
     write_summary,
 )
 from maxload.results.names import (
+    BEST_MESH_FILE,
     DIRECT_TRAJECTORY_FILE,
     INTERRUPTED,
     PLAYBACK_FILE,
@@ -133,15 +134,23 @@ def run_search(
     check_rule(args)
     started = time.perf_counter()
     history = None
+    best_mesh = None
     if args.resume:
         if out is None:
             raise UsageError("--resume needs --out DIR (the directory of the interrupted search)")
         history = read_probes(out, task) if out.is_dir() else None
         if history is None:
             note(f"nothing to resume in {out}; starting a new search")
+        else:
+            best_mesh = read_best_mesh(out)
     if out is not None:
         prepare_directory(
-            out, task, "max-payload", resume=history is not None, command=command_line(args)
+            out,
+            task,
+            "max-payload",
+            resume=history is not None,
+            command=command_line(args),
+            stale=() if history is not None else (BEST_MESH_FILE,),
         )
     s = task.search
     progress = Progress(sys.stderr, "m_p", "kg", live=live(args))
@@ -170,6 +179,8 @@ def run_search(
             task,
             callback=callback,
             history=history,
+            best_mesh=best_mesh,
+            on_best=None if checkpoint is None else checkpoint.best,
             robust=not args.plain,
             certify=args.certify and not args.plain,
             bracketing=args.bracketing,
@@ -221,12 +232,44 @@ def run_direct(args: argparse.Namespace, task: Task) -> DirectRun:
 
 
 def direct_failure(res: DirectResult, ver: DirectVerification | None) -> str | None:
-    """Why a direct solution is no answer, for stderr (None when it is one)."""
+    """Why a direct solution is no answer, for stderr (None when it is one).
+
+    An NLP IPOPT did not solve is no answer (which proves nothing about the
+    payload); one it solved whose open-loop replay misses the tolerance says so,
+    with the replay's final error: see :func:`replay_miss`.
+    """
     if not res.success:
         return f"no feasible payload: NLP not solved: {res.message} (IPOPT status {res.status})"
-    if ver is not None and not ver.passed:
-        return f"verification failed: {ver.message}"
-    return None
+    return replay_miss(res, ver)
+
+
+def replay_miss(res: DirectResult, ver: DirectVerification | None) -> str | None:
+    """The message of a direct solution IPOPT solved whose replay fails (None when it passes)."""
+    if ver is None or ver.passed:
+        return None
+    from maxload.verification import FINAL_ERROR_TOLERANCE
+
+    return (
+        f"IPOPT solved the NLP (m_p = {res.payload:.4g} kg) but its open-loop replay misses "
+        f"the tolerance: final error {ver.final_error:.3g} (tolerance "
+        f"{FINAL_ERROR_TOLERANCE:g}); {ver.message}"
+    )
+
+
+def no_payload(res: PayloadResult) -> str:
+    """Why a search found no payload: proved or diagnosed infeasible, or only not converged.
+
+    The diagnosis (an actuator short of the torque the motion needs, needed vs
+    available) is evidence the message states; without a proof or a shortfall
+    the TPBVP only did not converge, and the message says that.
+    """
+    diag = res.diagnosis
+    if res.bracket_proved or (diag is not None and diag.shortfalls):
+        return f"no feasible payload: {one_line(res.message)}"
+    return (
+        "no payload converged and verified (not proved infeasible: the TPBVP did not "
+        f"converge): {one_line(res.message)}"
+    )
 
 
 def wants_plots(args: argparse.Namespace, out: Path | None) -> bool:
@@ -304,10 +347,12 @@ def solve_both(args: argparse.Namespace, task: Task, out: Path | None) -> int:
                     f"'{PROG} solve {args.task} --method direct --out DIR')"
                 )
     if not res.success:
-        note(f"indirect: no feasible payload: {one_line(res.message)}")
-    why = direct_failure(found["res"], found["ver"])
+        note(f"indirect: {no_payload(res)}")
+    direct = found["res"]
+    why = direct_failure(direct, found["ver"])
     if why is not None:
         note(f"direct: {one_line(why)}")
+    if not direct.success:  # both produced answers: exit 0 (a replay miss is reported above)
         code = EXIT_INFEASIBLE
     return code
 
@@ -330,7 +375,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
         lines += figure_lines(write_plots(res.solution, task, out))
     print_summary(args, summary, "\n".join(lines))
     if not res.success:
-        note(f"no feasible payload: {one_line(res.message)}")
+        note(no_payload(res))
     return code
 
 
@@ -364,7 +409,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         lines.append(f"re-check:  {PROG} verify {shlex.quote(str(out))}")
         print_summary(args, summary, "\n".join(lines))
     if not res.success:
-        note(f"no feasible payload: {one_line(res.message)}")
+        note(no_payload(res))
     return code
 
 
