@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from maxload.direct.interrupt import deferred_interrupt, stop_callback
 from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
 from maxload.direct.warm_start import guess_from_direct
 from maxload.errors import InvalidValueError
@@ -396,8 +397,10 @@ def max_payload_direct(
     else:
         opts["ipopt"]["hessian_approximation"] = "limited-memory"
     opts["ipopt"].update(ipopt_options or {})
-    solver = ca.nlpsol("max_payload_direct", "ipopt", {"x": x, "f": -x[0], "g": g_cb(x)}, opts)
-    sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
+    with deferred_interrupt() as interrupt:  # Ctrl-C stops IPOPT, then raises KeyboardInterrupt
+        opts["iteration_callback"] = stop_callback(interrupt, prob.n_w, prob.n_g)
+        solver = ca.nlpsol("max_payload_direct", "ipopt", {"x": x, "f": -x[0], "g": g_cb(x)}, opts)
+        sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
     stats = solver.stats()
     w = np.asarray(sol["x"]).ravel()
     lam_g = np.asarray(sol["lam_g"]).ravel()
