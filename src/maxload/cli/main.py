@@ -52,6 +52,7 @@ from maxload.cli.commands.common import EXIT_INFEASIBLE, EXIT_INTERRUPTED, EXIT_
 from maxload.cli.parser import STOP_ENV, UsageError, build_parser
 from maxload.cli.render import PROG, error_line, note
 from maxload.errors import MaxloadError
+from maxload.results.directory import release_locks
 
 log = logging.getLogger("maxload.cli.main")
 
@@ -111,6 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)"
         )
         return EXIT_INFEASIBLE
+    finally:
+        release_locks()
 
 
 __all__ = [

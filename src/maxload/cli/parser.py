@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from maxload.cli.render import PROG
 from maxload.direct import DEFAULT_NODES
+from maxload.task import FINAL_TIME_RANGE
 
 #: Test hook: behave as if interrupted after this many newly solved probes.
 STOP_ENV = "MAXLOAD_STOP_AFTER_PROBES"
@@ -25,6 +26,8 @@ DIRECT_NODES_MIN = 3
 DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 #: Bracketing rules of the searches.
 BRACKETINGS = ("fig1", "direct")
+#: Most final times one ``sweep`` solves.
+FINAL_TIMES_MAX = 1000
 
 
 class UsageError(Exception):
@@ -51,8 +54,22 @@ def _nonneg_float(text: str) -> float:
     return _number(text, "kg", positive=False)
 
 
-def _pos_float(text: str) -> float:
-    return _number(text, "s", positive=True)
+def _final_time(text: str) -> float:
+    """A final time [s] inside the task files' range (:data:`maxload.task.FINAL_TIME_RANGE`)."""
+    x = _number(text, "s", positive=True)
+    lo, hi = FINAL_TIME_RANGE
+    if not lo <= x <= hi:
+        raise argparse.ArgumentTypeError(
+            f"expected a final time in [{lo:g}, {hi:g}] s, got {text!r}"
+        )
+    return x
+
+
+def _path(text: str) -> str:
+    """A file or directory path: not empty."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("expected a path, got an empty one")
+    return text
 
 
 def _whole(text: str, least: int, what: str = "") -> int:
@@ -92,6 +109,10 @@ def parse_final_times(text: str) -> list[float]:
             a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
             if n < 1 or (n == 1 and a != b) or b < a:
                 raise ValueError
+            if n > FINAL_TIMES_MAX:
+                raise argparse.ArgumentTypeError(
+                    f"at most {FINAL_TIMES_MAX} final times, got {n} in {text!r}"
+                )
             values = np.linspace(a, b, n).tolist()
         else:
             values = [float(x) for x in text.split(",") if x.strip()]
@@ -99,6 +120,16 @@ def parse_final_times(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
     if not values or not all(math.isfinite(v) and v > 0 for v in values):
         raise argparse.ArgumentTypeError(f"expected positive final times: {what}, got {text!r}")
+    if len(values) > FINAL_TIMES_MAX:
+        raise argparse.ArgumentTypeError(
+            f"at most {FINAL_TIMES_MAX} final times, got {len(values)}"
+        )
+    lo, hi = FINAL_TIME_RANGE
+    bad = [v for v in values if not lo <= v <= hi]
+    if bad:
+        raise argparse.ArgumentTypeError(
+            f"expected final times in [{lo:g}, {hi:g}] s, got {bad[0]:g} in {text!r}"
+        )
     return sorted({round(v, 12) for v in values})
 
 
@@ -162,6 +193,14 @@ def build_parser() -> argparse.ArgumentParser:
         "compared with the result and the search resumes when it is > 2 %% higher)",
     )
 
+    out_options = _Parser(add_help=False)
+    out_options.add_argument(
+        "--force",
+        action="store_true",
+        default=False,
+        help="replace a result of another task in --out DIR",
+    )
+
     def verb(name: str, help_: str, parents: Sequence[_Parser] = ()) -> _Parser:
         p = verbs.add_parser(name, parents=[common, *parents], help=help_, description=help_)
         return p
@@ -172,10 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
         "solve",
         "maximum-payload search (the paper's Fig. 1, robust to solver failures, certified "
         "by the direct method)",
-        [search_rule],
+        [search_rule, out_options],
     )
     p.add_argument("task", metavar="TASK")
-    p.add_argument("--out", metavar="DIR", help="write the result directory (and checkpoints)")
+    p.add_argument(
+        "--out", type=_path, metavar="DIR", help="write the result directory (and checkpoints)"
+    )
     p.add_argument("--resume", action="store_true", help="continue the search saved in --out DIR")
     p.add_argument(
         "--plot",
@@ -203,20 +244,20 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"collocation of the direct method (default {DIRECT_SCHEMES[0]})",
     )
 
-    p = verb("tpbvp", "solve the TPBVP at one payload and verify it")
+    p = verb("tpbvp", "solve the TPBVP at one payload and verify it", [out_options])
     p.add_argument("task", metavar="TASK")
     p.add_argument("--payload", type=_nonneg_float, required=True, metavar="KG")
-    p.add_argument("--final-time", type=_pos_float, metavar="S", help="override t_f [s]")
-    p.add_argument("--out", metavar="DIR")
+    p.add_argument("--final-time", type=_final_time, metavar="S", help="override t_f [s]")
+    p.add_argument("--out", type=_path, metavar="DIR")
     p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
 
-    p = verb("min-time", "minimum final time at a payload")
+    p = verb("min-time", "minimum final time at a payload", [out_options])
     p.add_argument("task", metavar="TASK")
     p.add_argument("--payload", type=_nonneg_float, required=True, metavar="KG")
-    p.add_argument("--out", metavar="DIR")
+    p.add_argument("--out", type=_path, metavar="DIR")
     p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
 
-    p = verb("sweep", "maximum payload for each final time (Table V)", [search_rule])
+    p = verb("sweep", "maximum payload for each final time (Table V)", [search_rule, out_options])
     p.add_argument("task", metavar="TASK")
     p.add_argument(
         "--final-times",
@@ -228,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--workers", type=_pos_int, metavar="N", help="parallel processes (default: one per core)"
     )
-    p.add_argument("--out", metavar="DIR")
+    p.add_argument("--out", type=_path, metavar="DIR")
 
     p = verb("verify", "rebuild a saved solution from its mesh and verify it open loop")
     p.add_argument("result", metavar="RESULT")
@@ -243,11 +284,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = verb("html", "write a self-contained HTML playback of a result")
     p.add_argument("result", metavar="RESULT")
-    p.add_argument("-o", "--output", required=True, metavar="FILE")
+    p.add_argument("-o", "--output", type=_path, required=True, metavar="FILE")
 
-    p = verb("demo", "solve Case 1 and write its figures and HTML playback", [search_rule])
+    p = verb(
+        "demo", "solve Case 1 and write its figures and HTML playback", [search_rule, out_options]
+    )
     p.add_argument("task", metavar="TASK", nargs="?", default=DEMO_TASK)
-    p.add_argument("--out", metavar="DIR", help="result directory (default: out/TASK)")
+    p.add_argument("--out", type=_path, metavar="DIR", help="result directory (default: out/TASK)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted demo search")
     p.set_defaults(plot=False)
     return parser
@@ -257,6 +300,7 @@ __all__ = [
     "DEMO_TASK",
     "DIRECT_NODES_MIN",
     "DIRECT_SCHEMES",
+    "FINAL_TIMES_MAX",
     "SOLVE_METHODS",
     "STOP_ENV",
     "UsageError",

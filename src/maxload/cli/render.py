@@ -26,19 +26,35 @@ SCIENTIFIC_BELOW, SCIENTIFIC_ABOVE = 1e-3, 1e6
 
 
 # ------------------------------------------------------------------ lines
+def printable(text: str, keep: str = "") -> str:
+    """``text`` with its control characters (but those in ``keep``) escaped.
+
+    Nothing read from a task or a result reaches the terminal raw: an escape
+    sequence or a newline in a task name is printed as ``\\x1b`` or ``\\n``,
+    so it can neither restyle the terminal nor forge a line.
+    """
+    out = []
+    for ch in str(text):
+        if ch in keep or ch.isprintable():
+            out.append(ch)
+        else:
+            out.append(ch.encode("unicode_escape").decode("ascii"))
+    return "".join(out)
+
+
 def say(text: str = "", stream: TextIO | None = None) -> None:
-    """Print a line (stdout by default), flushed."""
-    print(text, file=stream or sys.stdout, flush=True)
+    """Print lines (stdout by default), flushed; control characters but newlines escaped."""
+    print(printable(text, keep="\n"), file=stream or sys.stdout, flush=True)
 
 
 def note(text: str) -> None:
-    """A ``maxload: ...`` line on stderr."""
-    say(f"{PROG}: {text}", sys.stderr)
+    """A ``maxload: ...`` line on stderr (one line: every control character escaped)."""
+    say(f"{PROG}: {printable(text)}", sys.stderr)
 
 
 def error_line(text: str) -> None:
     """The one-line error of a failed command on stderr."""
-    say(f"{PROG}: error: {' '.join(str(text).split())}", sys.stderr)
+    say(f"{PROG}: error: {printable(' '.join(str(text).split()))}", sys.stderr)
 
 
 def one_line(text: str) -> str:
@@ -299,6 +315,7 @@ class Progress:
         return f"probe {self.count + 1:>2}  solving ..."
 
     def _write(self, text: str) -> None:
+        text = printable(text)
         if self._console is not None:
             self._console.print(text, markup=False, soft_wrap=True)
         else:
@@ -339,6 +356,7 @@ __all__ = [
     "format_table",
     "note",
     "one_line",
+    "printable",
     "probe_table",
     "say",
     "summary_table",

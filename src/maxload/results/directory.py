@@ -37,6 +37,7 @@ from maxload.errors import ResultFileError
 from maxload.results.checkpoint import SearchCheckpoint, read_json, write_probes
 from maxload.results.names import (
     DIRECT_TRAJECTORY_FILE,
+    LOCK_FILE,
     PLAYBACK_FILE,
     PROBES_FILE,
     SUMMARY_FILE,
@@ -62,6 +63,73 @@ def is_result_directory(directory: str | os.PathLike[str]) -> bool:
     return (d / SUMMARY_FILE).is_file() or (d / PROBES_FILE).is_file()
 
 
+#: Lock files this process holds, by resolved directory (released by :func:`release_locks`).
+_locks: dict[Path, int] = {}
+
+
+def _cannot_write(d: Path, exc: OSError) -> ResultFileError:
+    why = exc.strerror or type(exc).__name__
+    return ResultFileError(f"{d}: cannot write the result directory ({why})")
+
+
+def lock_directory(directory: str | os.PathLike[str]) -> Path:
+    """Take the lock file of ``directory`` for this process (a no-op when it holds it).
+
+    The lock (an ``flock`` on :data:`~maxload.results.names.LOCK_FILE`) is held
+    until :func:`release_locks` or the end of the process, so two runs never
+    write into one directory.
+
+    Raises
+    ------
+    ResultFileError
+        Another process holds the lock, or the lock file cannot be written.
+    """
+    d = Path(directory)
+    key = d.resolve()
+    if key in _locks:
+        return d
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return d
+    try:
+        fd = os.open(d / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise _cannot_write(d, exc) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise ResultFileError(
+            f"{d} is in use by another maxload run (its lock {LOCK_FILE} is held); "
+            "wait for it to end or choose another --out"
+        ) from None
+    _locks[key] = fd
+    return d
+
+
+def release_locks() -> None:
+    """Release every result-directory lock this process holds."""
+    while _locks:
+        _key, fd = _locks.popitem()
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+def _other_task(d: Path, task: Task) -> str | None:
+    """What ``d`` holds when it is the finished result of another task (None otherwise)."""
+    path = d / SUMMARY_FILE
+    if not path.is_file():
+        return None
+    try:
+        record = Summary.from_dict(read_json(path), str(path))
+    except Exception:  # an unreadable summary is no other task's result to protect
+        return None
+    if record.task_name == task.name:
+        return None
+    return f"a {record.kind} result of task {record.task_name!r} (status {record.status!r})"
+
+
 def prepare_directory(
     directory: str | os.PathLike[str],
     task: Task,
@@ -70,27 +138,45 @@ def prepare_directory(
     resume: bool = False,
     command: Sequence[str] | None = None,
     stale: Sequence[str] = (),
+    force: bool = False,
 ) -> Path:
-    """Make ``directory`` ready for a new run and mark it ``"running"``.
+    """Make ``directory`` ready for a new run, lock it and mark it ``"running"``.
 
     A missing directory is created; an existing one must be empty or a
-    maxload result directory.  The files of an earlier run (its trajectories,
-    figures, playback, the names in ``stale``, and the checkpoint unless
-    ``resume``) are removed so the directory never mixes two runs.
+    maxload result directory, and a result of another task is replaced only
+    with ``force``.  The directory is locked (:func:`lock_directory`).  The
+    files of an earlier run (its trajectories, figures, playback, the names in
+    ``stale``, and the checkpoint unless ``resume``) are removed so the
+    directory never mixes two runs.
 
     Raises
     ------
     ResultFileError
-        ``directory`` is a file, or a non-empty directory that is not a maxload result.
+        ``directory`` is empty, a file, unwritable, in use by another run, a
+        non-empty directory that is not a maxload result, or (without
+        ``force``) another task's result.
     """
+    if not str(directory):
+        raise ResultFileError("the result directory is an empty path; name a directory")
     d = Path(directory)
     if d.exists() and not d.is_dir():
         raise ResultFileError(f"{d} exists and is not a directory")
-    if d.is_dir() and any(d.iterdir()) and not is_result_directory(d):
+    if d.is_dir() and any(p.name != LOCK_FILE for p in d.iterdir()) and not is_result_directory(d):
         raise ResultFileError(
             f"{d} is not empty and not a maxload result directory; choose another --out"
         )
-    d.mkdir(parents=True, exist_ok=True)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _cannot_write(d, exc) from None
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise ResultFileError(f"{d}: cannot write the result directory (permission denied)")
+    lock_directory(d)
+    other = None if force else _other_task(d, task)
+    if other is not None:
+        raise ResultFileError(
+            f"{d} holds {other}; use --force to replace it, or choose another --out"
+        )
     old = [TRAJECTORY_FILE, DIRECT_TRAJECTORY_FILE, PLAYBACK_FILE, *figure_files(), *stale]
     if not resume:
         old.append(PROBES_FILE)
@@ -400,7 +486,9 @@ __all__ = [
     "describe_files",
     "is_result_directory",
     "load_result",
+    "lock_directory",
     "prepare_directory",
+    "release_locks",
     "write_direct_result",
     "write_interrupted",
     "write_result",

@@ -18,6 +18,8 @@ TRAJECTORY_FILE = "trajectory.npz"
 DIRECT_TRAJECTORY_FILE = "direct_trajectory.npz"
 PROBES_FILE = "probes.json"
 PLAYBACK_FILE = "playback.html"
+#: The lock file of a result directory a run is writing (a dot file: not a result file).
+LOCK_FILE = ".maxload.lock"
 
 #: The kinds of run a result directory can hold.
 KINDS = ("max-payload", "tpbvp", "min-time", "sweep", "direct")
@@ -46,6 +48,7 @@ __all__ = [
     "INFEASIBLE",
     "INTERRUPTED",
     "KINDS",
+    "LOCK_FILE",
     "PLAYBACK_FILE",
     "PROBES_FILE",
     "PROBES_SCHEMA",

@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from maxload._checks import ACCURACY_MIN_S, check_search_steps
 from maxload.search.bracket import GRID_DECIMALS, VALUE_MATCH
 from maxload.search.outcomes import MinTimeResult, Probe, SearchStatus
 from maxload.search.probe import evaluate_probe
@@ -57,6 +58,7 @@ def min_time(
     tmax = (s.final_time_max or task.final_time) if final_time_max is None else final_time_max
     jump = s.time_step if step is None else float(step)
     e = s.time_accuracy if accuracy is None else float(accuracy)
+    check_search_steps(jump, e, "step", "accuracy", ACCURACY_MIN_S)
     t0 = time.perf_counter()
     probes: list[Probe] = []
     best: float | None = None

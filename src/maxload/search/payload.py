@@ -43,6 +43,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 
+from maxload._checks import ACCURACY_MIN_KG, check_search_steps
 from maxload.errors import InvalidValueError
 from maxload.search.bracket import GRID_DECIMALS, Evaluation, Fig1Bracket, grid_step
 from maxload.search.min_time import min_time
@@ -260,6 +261,7 @@ def max_payload(
     jump = s.step if step is None else float(step)
     e = s.accuracy if accuracy is None else float(accuracy)
     mp_max = s.payload_max if payload_max is None else float(payload_max)
+    check_search_steps(jump, e, "step", "accuracy", ACCURACY_MIN_KG)
     if bracketing not in BRACKETINGS:
         expected = " or ".join(f'"{b}"' for b in BRACKETINGS)
         raise InvalidValueError("bracketing", bracketing, expected)

@@ -25,6 +25,7 @@ import contextlib
 import io
 import logging
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -115,9 +116,12 @@ def _start_server(timeout: float | None = None) -> _Server:
     env = dict(os.environ)
     meshcat = import_meshcat()
     meshcat_parent = str(Path(meshcat.__file__).resolve().parents[1])
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (meshcat_parent, env.get("PYTHONPATH")) if p)
+    # no empty entry (the working directory) on the server's path, and -P: nothing
+    # from the working directory is imported in place of tornado or meshcat
+    paths = [meshcat_parent, *env.get("PYTHONPATH", "").split(os.pathsep)]
+    env["PYTHONPATH"] = os.pathsep.join(p for p in paths if p)
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_LAUNCHER],
+        [sys.executable, "-P", "-u", "-c", _SERVER_LAUNCHER],
         stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
@@ -150,6 +154,7 @@ def _start_server(timeout: float | None = None) -> _Server:
     # keep draining stdout so the server never blocks on a full pipe
     threading.Thread(target=lambda: proc.stdout and proc.stdout.read(), daemon=True).start()
     _servers.append(server)
+    _stop_on_sigterm()
     log.info("started meshcat server (pid %d) at %s", proc.pid, server.web_url)
     return server
 
@@ -231,6 +236,24 @@ def stop_servers() -> int:
 
 
 atexit.register(stop_servers)
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    """SIGTERM: stop the servers this module started, then die of the signal as usual."""
+    stop_servers()
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _stop_on_sigterm() -> None:
+    """Stop the servers on SIGTERM too (``atexit`` does not run then), unless SIGTERM is handled.
+
+    Only the default disposition is replaced, and only in the main thread.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 def play(

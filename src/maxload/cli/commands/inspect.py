@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,14 @@ from maxload.cli.commands.common import EXIT_INFEASIBLE, EXIT_OK, print_json
 from maxload.cli.render import note, say, two_columns
 from maxload.errors import ResultFileError
 from maxload.results.directory import SavedResult, load_result
+from maxload.results.names import (
+    DIRECT_TRAJECTORY_FILE,
+    LOCK_FILE,
+    PLAYBACK_FILE,
+    PROBES_FILE,
+    SUMMARY_FILE,
+    TRAJECTORY_FILE,
+)
 
 #: How often ``maxload play`` wakes while it serves [s].
 PLAY_SLEEP = 3600.0
@@ -119,12 +128,44 @@ def cmd_play(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+#: Files of a result directory that ``html -o`` never replaces.
+PROTECTED_FILES = (SUMMARY_FILE, TRAJECTORY_FILE, DIRECT_TRAJECTORY_FILE, PROBES_FILE, LOCK_FILE)
+
+
+def check_output_file(output: Path, result: Path) -> Path:
+    """An output file that is no directory, has a directory, and is no file of the result.
+
+    Raises
+    ------
+    ResultFileError
+        ``output`` is a directory, its directory is missing, or it is one of
+        :data:`PROTECTED_FILES` of ``result``.
+    """
+    if output.is_dir():
+        raise ResultFileError(f"{output} is a directory; -o names the HTML file to write")
+    parent = output.parent
+    if not parent.is_dir():
+        raise ResultFileError(f"{output}: its directory {parent} does not exist")
+    if parent.resolve() == result.resolve() and output.name in PROTECTED_FILES:
+        raise ResultFileError(
+            f"{output} is a file of the result {result}; write the playback elsewhere "
+            f"(e.g. {result / PLAYBACK_FILE})"
+        )
+    return output
+
+
 def cmd_html(args: argparse.Namespace) -> int:
     """Write a self-contained HTML playback of a result."""
     saved, task, sol = _saved_solution(args.result)
     from maxload.show import viz
 
-    path = viz.export_html(sol, args.output, task=task)
+    output = check_output_file(Path(args.output), saved.path)
+    try:
+        path = viz.export_html(sol, output, task=task)
+    except OSError as exc:
+        raise ResultFileError(
+            f"{output}: cannot write the HTML playback ({exc.strerror or exc})"
+        ) from None
     if args.json:
         print_json({"html": str(path), "result": str(saved.path)})
     else:

@@ -57,7 +57,7 @@ def cmd_tpbvp(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     out = out_dir(args)
     if out is not None:
-        prepare_directory(out, task, "tpbvp", command=command_line(args))
+        prepare_directory(out, task, "tpbvp", command=command_line(args), force=args.force)
     tf = args.final_time
     note(
         f"solving the TPBVP of {task.name} at m_p = {args.payload:g} kg, "
@@ -95,7 +95,7 @@ def cmd_min_time(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     out = out_dir(args)
     if out is not None:
-        prepare_directory(out, task, "min-time", command=command_line(args))
+        prepare_directory(out, task, "min-time", command=command_line(args), force=args.force)
     s = task.search
     tmax = s.final_time_max or task.final_time
     progress = Progress(sys.stderr, "t_f", "s", live=live(args))
@@ -135,6 +135,9 @@ def _executor(workers: int):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
+    # the workers start with ``python -c``: PYTHONSAFEPATH keeps the working directory off
+    # their sys.path, so no file there is imported in place of a module
+    os.environ["PYTHONSAFEPATH"] = "1"
     return ProcessPoolExecutor(
         max_workers=workers,
         mp_context=multiprocessing.get_context("spawn"),
@@ -150,7 +153,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     final_times = args.final_times
     out = out_dir(args)
     if out is not None:
-        prepare_directory(out, task, "sweep", command=command_line(args))
+        prepare_directory(out, task, "sweep", command=command_line(args), force=args.force)
     workers = args.workers or min(len(final_times), os.cpu_count() or 1)
     workers = max(1, min(workers, len(final_times)))
     note(

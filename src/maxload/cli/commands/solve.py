@@ -141,7 +141,12 @@ def run_search(
             note(f"nothing to resume in {out}; starting a new search")
     if out is not None:
         prepare_directory(
-            out, task, "max-payload", resume=history is not None, command=command_line(args)
+            out,
+            task,
+            "max-payload",
+            resume=history is not None,
+            command=command_line(args),
+            force=args.force,
         )
     s = task.search
     progress = Progress(sys.stderr, "m_p", "kg", live=live(args))
@@ -238,7 +243,7 @@ def solve_direct(args: argparse.Namespace, task: Task, out: Path | None) -> int:
     """``solve --method direct``: one NLP, its replay, and its result directory."""
     started = time.perf_counter()
     if out is not None:
-        prepare_directory(out, task, "direct", command=command_line(args))
+        prepare_directory(out, task, "direct", command=command_line(args), force=args.force)
     try:
         res, ver, timings = run_direct(args, task)
     except KeyboardInterrupt:
@@ -337,7 +342,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """Solve a task (Case 1 by default) and write its figures and HTML playback."""
     task = load_task(args.task)
-    out = Path(args.out) if args.out else Path("out") / task.name
+    out = Path(args.out) if args.out else Path("out") / task.path_name
     code, res, summary = run_search(args, task, out)
     if res is None:
         return code
