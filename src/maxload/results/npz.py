@@ -123,6 +123,67 @@ def read_arrays(
     return arrays
 
 
+def _bad(path: Path, key: str, why: str) -> ResultFileError:
+    return ResultFileError(f"{path}: wrong contents: {key!r} {why}")
+
+
+def _numeric(path: Path, arrays: dict[str, np.ndarray], key: str, ndim: int) -> np.ndarray:
+    a = arrays[key]
+    if a.dtype.kind not in "fiu" or a.ndim != ndim:
+        shape = "a number" if ndim == 0 else f"a {ndim}-d array of numbers"
+        raise _bad(path, key, f"must be {shape}, got {a.dtype.name} of shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise _bad(path, key, "holds a value that is not finite")
+    return a
+
+
+def check_arrays(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], kind: str) -> None:
+    """Check the types and shapes of a trajectory file's arrays (module docstring).
+
+    ``kind`` is ``"tpbvp"`` (with costates and the solve_bvp mesh) or ``"direct"``.
+
+    Raises
+    ------
+    ResultFileError
+        An array of the wrong type or shape, a value that is not finite, a
+        negative payload, a final time ≤ 0 or times that do not increase.
+    """
+    path = Path(path)
+    for key in ("payload", "final_time", "scale", "nodes"):
+        if key in arrays:
+            _numeric(path, arrays, key, 0)
+    if float(arrays["payload"]) < 0:
+        raise _bad(path, "payload", "is negative")
+    if float(arrays["final_time"]) <= 0:
+        raise _bad(path, "final_time", "is not positive")
+    t = _numeric(path, arrays, "t", 1)
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise _bad(path, "t", "must hold at least 2 increasing times")
+    m = _numeric(path, arrays, "q", 2).shape[0]
+    rows = {"q": m, "v": m, "u": m, "upper": m, "lower": m, "base_force": None}
+    if kind == "direct":
+        rows["a"] = m
+    else:
+        rows["costate"] = 2 * m
+    for key, n in rows.items():
+        a = _numeric(path, arrays, key, 2)
+        if a.shape[1] != t.size or (n is not None and a.shape[0] != n):
+            want = f"({n if n is not None else 'n'}, {t.size})"
+            raise _bad(path, key, f"must have shape {want}, got {a.shape}")
+    if kind == "direct":
+        return
+    mesh_t = _numeric(path, arrays, "mesh_t", 1)
+    if mesh_t.size < 2 or np.any(np.diff(mesh_t) <= 0):
+        raise _bad(path, "mesh_t", "must hold at least 2 increasing times")
+    for key in ("mesh_y", "mesh_yp"):
+        if key in arrays and _numeric(path, arrays, key, 2).shape != (4 * m, mesh_t.size):
+            raise _bad(
+                path, key, f"must have shape ({4 * m}, {mesh_t.size}), got {arrays[key].shape}"
+            )
+    if "mesh_rms" in arrays and _numeric(path, arrays, "mesh_rms", 1).size != mesh_t.size - 1:
+        raise _bad(path, "mesh_rms", f"must hold {mesh_t.size - 1} values")
+
+
 def _names(a: np.ndarray) -> tuple[str, ...]:
     return tuple(str(x) for x in a.tolist())
 
@@ -278,6 +339,7 @@ class SavedTrajectory(_Saved):
             Missing, corrupt, or without one of :data:`TRAJECTORY_KEYS`.
         """
         arrays = read_arrays(path, TRAJECTORY_KEYS, "maxload trajectory")
+        check_arrays(path, arrays, "tpbvp")
         kw = _fields(cls, arrays)
         kw["extra"] = {k: a for k, a in arrays.items() if k not in kw}
         return cls(task_name=task_name, **kw)
@@ -365,6 +427,7 @@ class SavedDirectTrajectory(_Saved):
             Missing, corrupt, or without one of :data:`DIRECT_TRAJECTORY_KEYS`.
         """
         arrays = read_arrays(path, DIRECT_TRAJECTORY_KEYS, "direct-method trajectory")
+        check_arrays(path, arrays, "direct")
         return cls(task_name=task_name, **_fields(cls, arrays))
 
     @property
@@ -395,6 +458,7 @@ __all__ = [
     "SavedDirectTrajectory",
     "SavedMesh",
     "SavedTrajectory",
+    "check_arrays",
     "hermite_spline",
     "load_trajectory",
     "read_arrays",
