@@ -22,6 +22,8 @@ DEMO_TASK = "wheeled-2link"
 SOLVE_METHODS = ("indirect", "direct", "both")
 #: Fewest mesh nodes of the direct method (maxload.direct.nlp.DirectTranscription).
 DIRECT_NODES_MIN = 3
+#: Most mesh nodes ``--nodes`` accepts (beyond, the NLP's arrays do not fit in memory).
+DIRECT_NODES_MAX = 100_000
 #: Collocation schemes of the direct method (maxload.direct.nlp.METHODS).
 DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 #: Bracketing rules of the searches.
@@ -87,7 +89,10 @@ def _pos_int(text: str) -> int:
 
 
 def _nodes(text: str) -> int:
-    return _whole(text, DIRECT_NODES_MIN, " (mesh nodes)")
+    n = _whole(text, DIRECT_NODES_MIN, " (mesh nodes)")
+    if n > DIRECT_NODES_MAX:
+        raise argparse.ArgumentTypeError(f"expected at most {DIRECT_NODES_MAX} mesh nodes, got {n}")
+    return n
 
 
 def parse_final_times(text: str) -> list[float]:
@@ -298,6 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 __all__ = [
     "DEMO_TASK",
+    "DIRECT_NODES_MAX",
     "DIRECT_NODES_MIN",
     "DIRECT_SCHEMES",
     "FINAL_TIMES_MAX",
