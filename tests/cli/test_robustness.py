@@ -345,7 +345,7 @@ def test_18_a_second_run_into_a_locked_directory_fails(tmp_path):
     while not (out / "summary.json").is_file() and time.monotonic() < deadline:
         time.sleep(0.05)
     second = run("solve", TASK, "--out", str(out), "--no-plot")
-    stdout, stderr = first.communicate(timeout=TIMEOUT)
+    _stdout, stderr = first.communicate(timeout=TIMEOUT)
     refused(second, str(out), "in use")
     assert "result:" not in second.stdout
     assert first.returncode == 0, stderr
