@@ -18,6 +18,10 @@ Verbs::
 TASK is a bundled task name (``maxload cases``) or a path to a ``.toml`` file;
 RESULT is a result directory written with ``--out`` (see :mod:`maxload.results.directory`);
 ``solve --out DIR`` also writes the figures there unless ``--no-plot``.
+A run locks its ``--out DIR`` (a second run into it fails) and refuses a
+directory holding another task's result unless ``--force``; ``html -o`` never
+replaces a file of the result.  Nothing read from a task or a result is
+printed raw: control characters are escaped (see ``docs/robustness.md``).
 Every verb takes ``--json`` (print the summary as JSON on stdout),
 ``--verbose`` (log to stderr) and ``--debug`` (log more; show tracebacks).
 Searches show their progress on stderr — each probe, its outcome and the
