@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from maxload.direct.interrupt import deferred_interrupt, stop_callback
 from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
 from maxload.direct.warm_start import guess_from_direct
 from maxload.errors import InvalidValueError
@@ -452,8 +453,10 @@ def solve_transcription(
     # the payload objective stays CasADi's own expression (−m_p), the cost is a callback
     f = -x[0] if prob.objective == "payload" else f_cb(x)
     name = "max_payload_direct" if prob.objective == "payload" else "min_cost_direct"
-    solver = ca.nlpsol(name, "ipopt", {"x": x, "f": f, "g": g_cb(x)}, opts)
-    sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
+    with deferred_interrupt() as interrupt:  # Ctrl-C stops IPOPT, then raises KeyboardInterrupt
+        opts["iteration_callback"] = stop_callback(interrupt, prob.n_w, prob.n_g)
+        solver = ca.nlpsol(name, "ipopt", {"x": x, "f": f, "g": g_cb(x)}, opts)
+        sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
     stats = solver.stats()
     w = np.asarray(sol["x"]).ravel()
     lam_g = np.asarray(sol["lam_g"]).ravel()

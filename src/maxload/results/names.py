@@ -20,6 +20,8 @@ PROBES_FILE = "probes.json"
 #: The search checkpoint's best solution mesh (solve_bvp's t, y, y' in solver scaling).
 BEST_MESH_FILE = "best_mesh.npz"
 PLAYBACK_FILE = "playback.html"
+#: The lock file of a result directory a run is writing (a dot file: not a result file).
+LOCK_FILE = ".maxload.lock"
 
 #: The kinds of run a result directory can hold.
 KINDS = ("max-payload", "tpbvp", "min-time", "sweep", "direct")
@@ -48,6 +50,7 @@ __all__ = [
     "INFEASIBLE",
     "INTERRUPTED",
     "KINDS",
+    "LOCK_FILE",
     "PLAYBACK_FILE",
     "PROBES_FILE",
     "PROBES_SCHEMA",
