@@ -23,6 +23,15 @@ PAYLOAD = 10.0
 #: J of a rung's solution against the plain cold start's [1].
 COST_RTOL = 1e-4
 
+#: The ladder in the order of the mechanics test below (staged tolerances first).
+STAGED_FIRST = (
+    "staged tolerance",
+    "min-cost direct",
+    "gravity homotopy",
+    "payload homotopy",
+    "smoothed saturation",
+)
+
 
 @pytest.fixture(scope="module")
 def case1() -> maxload.Task:
@@ -70,6 +79,7 @@ def test_rungs_in_order_until_one_converges(case1) -> None:
             1e-3,
             attempts,
             smoothed=lambda t, y: pytest.fail("the smoothed rung comes after a success"),
+            rungs=STAGED_FIRST,
         )
     finally:
         cold.COLD_GUESS_PROVIDERS.clear()
@@ -82,6 +92,11 @@ def test_rungs_in_order_until_one_converges(case1) -> None:
     assert [a["strategy"] for a in attempts] == ["min-cost direct"]
     assert names[1:3] == ["gravity homotopy", "gravity homotopy"]
     assert names[3:] == ["payload homotopy"] * len(cold.PAYLOAD_STEPS)
+
+
+def test_the_min_cost_guess_is_the_first_rung() -> None:
+    assert cold.RUNGS[0] == "min-cost direct"
+    assert set(cold.RUNGS) == set(STAGED_FIRST)
 
 
 def test_every_rung_alone_reaches_the_same_extremal(case1, reference) -> None:

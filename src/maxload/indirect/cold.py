@@ -3,17 +3,19 @@
 :func:`maxload.indirect.bvp.solve_tpbvp` without a guess first solves from the quintic
 rest-to-rest guess with zero costates at the requested tolerance (as it always did, so
 every problem that converged that way converges with the same numbers).  When that
-fails, :func:`cold_ladder` tries, cheapest first, each rung warm-started from the last
+fails, :func:`cold_ladder` tries each rung warm-started from the last
 rung's converged solution and each solve recorded as an attempt:
 
-1. ``"staged tolerance"``: the quintic at solve_bvp tolerance 1e-1, then 1e-2
-   (:data:`STAGED_TOLERANCES`), then the requested one: a loose tolerance accepts a
-   coarse mesh, and a converged coarse solution is a better guess than the quintic.
-2. ``"min-cost direct"``: the guess of a direct NLP of the same regularised problem
+1. ``"min-cost direct"``: the guess of a direct NLP of the same regularised problem
    (Eq. 26 minimised at the payload; states and costates from its multipliers), from
    a provider registered by the direct layer (:func:`register_cold_guess`;
    :mod:`maxload.direct.min_cost` registers itself when imported, which
    ``import maxload`` does).  The indirect layer does not import the direct one.
+   First because it was the cheapest rung wherever the quintic failed, and it lands
+   on the extremal of lowest cost (see :data:`RUNGS`).
+2. ``"staged tolerance"``: the quintic at solve_bvp tolerance 1e-1, then 1e-2
+   (:data:`STAGED_TOLERANCES`), then the requested one: a loose tolerance accepts a
+   coarse mesh, and a converged coarse solution is a better guess than the quintic.
 3. ``"gravity homotopy"``: gravity scaled by :data:`GRAVITY_STEPS` from 0 to its value
    (skipped when the task has no gravity), from the quintic.
 4. ``"payload homotopy"``: the payload raised through :data:`PAYLOAD_STEPS` of its value
@@ -50,9 +52,14 @@ GRAVITY_STEPS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: Fractions of the payload of the payload homotopy [1].
 PAYLOAD_STEPS = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: The rungs, in the order they are tried.
+#: The min-cost direct guess comes first: on the hard cold starts measured (a three-link arm
+#: with strong motors at 5-30 kg) it converged faster than the staged tolerances in every
+#: case (5.6-10.3 s against 6.4-18.6 s) and to the extremal of lower cost (J 14 % and 33 %
+#: lower at 5 and 10 kg, where the staged tolerances found another extremal); the quintic's
+#: own first attempt, which solves the easy cases, is tried before any rung.
 RUNGS = (
-    "staged tolerance",
     "min-cost direct",
+    "staged tolerance",
     "gravity homotopy",
     "payload homotopy",
     "smoothed saturation",
