@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import maxload
 from maxload.direct.nlp import max_payload_direct
-from maxload.errors import MaxloadError
+from maxload.errors import InvalidValueError, MaxloadError
 from maxload.model.mount import mount
 from maxload.model.robot import Robot
 from maxload.search.payload import max_payload, min_time
@@ -213,3 +214,22 @@ def test_mount_refuses_a_missing_arm(tmp_path):
 )
 def test_max_payload_direct_refuses(single, args, kwargs, field):
     refused(lambda: max_payload_direct(single, *args, **kwargs), field)
+
+
+def test_direct_nodes_beyond_the_cap_are_refused_before_any_allocation():
+    from maxload.direct.transcription import MAX_NODES
+
+    task = maxload.load_task("single-link")
+    for nodes in (10**9, MAX_NODES + 1, 2):
+        with pytest.raises(InvalidValueError) as err:
+            maxload.max_payload_direct(task, nodes)
+        assert err.value.field == "nodes" and len(str(err.value).splitlines()) == 1
+
+
+def test_unknown_ipopt_option_is_one_line_naming_it():
+    task = maxload.load_task("single-link")
+    with pytest.raises(InvalidValueError) as err:
+        maxload.max_payload_direct(task, 10, ipopt_options={"nonsense_option": 1})
+    text = str(err.value)
+    assert err.value.field == "ipopt_options" and "nonsense_option" in text
+    assert len(text.splitlines()) == 1

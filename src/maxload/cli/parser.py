@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 from maxload.cli.render import PROG
 from maxload.direct import DEFAULT_NODES
+from maxload.direct.transcription import MAX_NODES
 from maxload.task import FINAL_TIME_RANGE
 
 #: Test hook: behave as if interrupted after this many newly solved probes.
@@ -23,7 +24,7 @@ SOLVE_METHODS = ("indirect", "direct", "both")
 #: Fewest mesh nodes of the direct method (maxload.direct.nlp.DirectTranscription).
 DIRECT_NODES_MIN = 3
 #: Most mesh nodes ``--nodes`` accepts (beyond, the NLP's arrays do not fit in memory).
-DIRECT_NODES_MAX = 100_000
+DIRECT_NODES_MAX = MAX_NODES  # the direct method's own cap [1]
 #: Collocation schemes of the direct method (maxload.direct.nlp.METHODS).
 DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 #: Bracketing rules of the searches.

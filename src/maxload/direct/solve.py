@@ -455,7 +455,13 @@ def solve_transcription(
     name = "max_payload_direct" if prob.objective == "payload" else "min_cost_direct"
     with deferred_interrupt() as interrupt:  # Ctrl-C stops IPOPT, then raises KeyboardInterrupt
         opts["iteration_callback"] = stop_callback(interrupt, prob.n_w, prob.n_g)
-        solver = ca.nlpsol(name, "ipopt", {"x": x, "f": f, "g": g_cb(x)}, opts)
+        try:
+            solver = ca.nlpsol(name, "ipopt", {"x": x, "f": f, "g": g_cb(x)}, opts)
+        except RuntimeError as exc:  # an option IPOPT does not know, or a wrong value
+            reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
+            raise InvalidValueError(
+                "ipopt_options", sorted(ipopt_options or {}), f"options IPOPT accepts ({reason})"
+            ) from None
         sol = solver(x0=w0, lbx=prob.lbw, ubx=prob.ubw, lbg=prob.lbg, ubg=prob.ubg)
     stats = solver.stats()
     w = np.asarray(sol["x"]).ravel()

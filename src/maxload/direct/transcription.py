@@ -93,6 +93,10 @@ OBJECTIVES = ("payload", "cost")
 
 
 # --------------------------------------------------------------- the problem
+#: Most mesh nodes of a transcription [1]: beyond this the NLP does not fit in memory.
+MAX_NODES = 100_000
+
+
 class DirectTranscription(CostObjective):
     """The maximum-payload NLP of one task on one mesh (build and inspect; no solving).
 
@@ -148,8 +152,12 @@ class DirectTranscription(CostObjective):
         ):
             raise InvalidValueError("payload", payload, "a payload ≥ 0 [kg]")
         self.objective = objective
-        if isinstance(nodes, bool) or not isinstance(nodes, int | np.integer) or nodes < 3:
-            raise InvalidValueError("nodes", nodes, "an integer ≥ 3")
+        if (
+            isinstance(nodes, bool)
+            or not isinstance(nodes, int | np.integer)
+            or not 3 <= nodes <= MAX_NODES
+        ):
+            raise InvalidValueError("nodes", nodes, f"an integer in [3, {MAX_NODES}]")
         self.task = task
         self.method = method
         self.nodes = int(nodes)
