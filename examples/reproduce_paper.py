@@ -121,7 +121,7 @@ def direct_section(runs: dict) -> list[str]:
     lines = [
         "## Direct-method cross-check (collocation, IPOPT through CasADi)",
         "",
-        "`maxload.direct.nlp.max_payload_direct` solves the paper's original problem — maximise "
+        "`maxload.max_payload_direct` solves the paper's original problem — maximise "
         "m_p subject to the dynamics, the boundary states, every arm actuator's DC-motor bound "
         "and the base drive's bound — as one NLP (trapezoidal collocation; torques bounded at "
         "the nodes). It has no weights W₁, W₂, R.",
