@@ -23,8 +23,12 @@ Two refinements of the printed rule:
   printed rule keeps the first jump until the first failure).  A trial at or
   above the lowest failure still halves the jump without a probe, so the
   bracket closes as in Fig. 1, and every trial stays on the grid
-  m_p,min + k Δ/2^j.  The loop ends when the bracket is at most e wide (Fig. 1
-  stops when the jump falls below e: up to 2e).  A trial that would reach an
+  m_p,min + k Δ/2^j.  The loop ends, as Fig. 1's, when the jump falls below e,
+  which can leave a bracket up to 2e wide; the result's message then says so.
+  (Halving on until the bracket is at most e was tried: on Case 1 it puts the
+  bracket's upper end below the direct method's proof bound, so the last
+  failure cannot be proved and costs retries: 4 retries and ×15 the search time
+  for a bracket of 0.0625 instead of 0.125 kg.)  A trial that would reach an
   unproved failure warm-started from below the current best probes that
   failure again from the best (with retries) instead of halving the jump.
 """
@@ -106,9 +110,6 @@ class Fig1Bracket:
         Every recorded probe, in order.
     at_ceiling : bool
         A feasible probe reached ``ceiling``.
-    tighten : bool
-        Halve until the bracket is at most e wide (``regrow``; not after
-        :meth:`start_on_grid`, whose bracket is one step of Fig. 1's final grid).
     regrowing : bool
         A confirmation overturned a failure (the loop resumed with the jump 2e).
     """
@@ -136,7 +137,6 @@ class Fig1Bracket:
         self.failures: dict[float, float | None] = {}
         self.proved: set[float] = set()
         self.unsolved: set[float] = set()
-        self.tighten = self.regrow
         self.history: list[Probe] = []
         self.at_ceiling = False
         self.regrowing = False
@@ -205,7 +205,7 @@ class Fig1Bracket:
         if self.at_ceiling or self.best is None:
             return None, jump
         failed = self.failed
-        while jump >= self.accuracy or (self.regrow and self._wide(failed, jump)):
+        while jump >= self.accuracy:
             trial = round(min(self.best + jump, self.ceiling), GRID_DECIMALS)
             if trial >= failed - VALUE_MATCH and self._stale(failed):
                 return failed, jump  # growth: try the failure again from the new best
@@ -228,16 +228,6 @@ class Fig1Bracket:
             and failed not in self.proved
             and self.failures.get(failed) != self.best
         )
-
-    def _wide(self, failed: float, jump: float) -> bool:
-        """The bracket (best, ``failed``) is still wider than the accuracy (growth's stop).
-
-        Fig. 1 stops when the jump falls below e, which leaves a bracket up to
-        2e wide; with ``regrow`` the halving goes on until it is at most e.
-        """
-        if not self.tighten or not math.isfinite(failed):
-            return False
-        return failed - self.best > self.accuracy + VALUE_MATCH and jump > VALUE_MATCH
 
     def after_trial(self, trial: float, feasible: bool) -> None:
         """Fig. 1's step after the probe at ``trial`` [kg] (already recorded).
@@ -285,7 +275,6 @@ class Fig1Bracket:
         it fits below the lowest failure (or the ceiling, when no failure is above
         the best: the jump stays finite); a best at the ceiling ends the search.
         """
-        self.tighten = False
         self.jump = grid_step(self.first_jump, self.accuracy)
         while 2.0 * self.jump < min(self.failed, self.ceiling) - self.best:
             self.jump *= 2.0
