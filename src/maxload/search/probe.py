@@ -66,7 +66,10 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     """The direct solution a probe's ``"direct guess"`` starts from, or None.
 
     The min-cost direct NLP at ``payload`` (``maxload.direct.solve_min_cost``,
-    whose multipliers give costate estimates) when the package has it, else the
+    whose multipliers give costate estimates) when the package has it and the
+    task does not bound the base drive (the NLP would bound it, the TPBVP does
+    not: on puma-track its guess at the direct limit does not converge, where
+    the max-payload NLP's converges and fails the base-drive check), else the
     max-payload NLP capped at ``payload`` (:meth:`DirectLimit.at`).  Either
     offers ``tpbvp_guess(problem)``.  None without a direct method (``direct``
     None) or when the NLP found no solution at ``payload``.
@@ -81,7 +84,9 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     if direct is None:
         return None
     solver = getattr(direct_method, MIN_COST_SOLVER, None)
-    if solver is not None:
+    # the min-cost NLP bounds the base drive, which the TPBVP does not: with a base
+    # bound the two are different problems and its costates are no guess for the TPBVP
+    if solver is not None and task.base_actuators is None:
         res = solver(task, payload)
         if getattr(res, "success", False):
             return res
