@@ -174,4 +174,10 @@ def closed_form_task(task):
     """A copy of the Case 1 task whose dynamics are :class:`ClosedFormCase1`."""
     from dataclasses import replace
 
-    return replace(task, dynamics=lambda robot, motion, payload: ClosedFormCase1(motion, payload))
+    def dynamics(robot, motion, payload):
+        model = ClosedFormCase1(motion, payload)
+        model.robot = robot.at_payload(payload)  # for the Eq. 32 replay and J on the interpolant
+        model.payload = payload
+        return model
+
+    return replace(task, dynamics=dynamics)
