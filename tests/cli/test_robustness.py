@@ -333,22 +333,32 @@ def test_17_force_replaces_another_tasks_result(tmp_path, solved):
 
 
 def test_18_a_second_run_into_a_locked_directory_fails(tmp_path):
+    """A run holds its --out's lock; a second run into it fails and leaves the result intact.
+
+    The lock is held here by this process (as a running maxload holds it), so the test does
+    not depend on how long a search takes: a fast search used to finish before the second
+    run started.
+    """
+    from maxload.results.directory import lock_directory, release_locks
+
     out = tmp_path / "res"
-    first = subprocess.Popen(
+    first = subprocess.run(
         command("solve", TASK, "--out", str(out), "--no-plot"),
         env=_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        capture_output=True,
         text=True,
+        timeout=TIMEOUT,
     )
-    deadline = time.monotonic() + TIMEOUT
-    while not (out / "summary.json").is_file() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    second = run("solve", TASK, "--out", str(out), "--no-plot")
-    _stdout, stderr = first.communicate(timeout=TIMEOUT)
+    before = (out / "summary.json").read_bytes()
+    lock_directory(out)
+    try:
+        second = run("solve", TASK, "--out", str(out), "--no-plot")
+    finally:
+        release_locks()
     refused(second, str(out), "in use")
     assert "result:" not in second.stdout
-    assert first.returncode == 0, stderr
+    assert first.returncode == 0, first.stderr
+    assert (out / "summary.json").read_bytes() == before
     record = json.loads((out / "summary.json").read_text())
     assert record["status"] == "complete"
 
