@@ -375,6 +375,12 @@ def test_play_prints_url_and_stops_on_ctrl_c(solved):
         while not line and time.monotonic() < deadline and proc.poll() is None:
             line = proc.stdout.readline()
         assert line.startswith("http://127.0.0.1:"), (line, proc.poll())
+        # Ctrl-C is the documented way out of the playing loop: send it once the
+        # command says it is playing, not while it is still printing the URL.
+        note = ""
+        while "Ctrl-C" not in note and time.monotonic() < deadline and proc.poll() is None:
+            note = proc.stderr.readline()
+        assert "Ctrl-C" in note, (note, proc.poll())
         proc.send_signal(signal.SIGINT)
         _out, err = proc.communicate(timeout=30)
     finally:
