@@ -36,7 +36,8 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
@@ -44,6 +45,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from maxload.direct.interrupt import deferred_interrupt, stop_callback
+from maxload.direct.optima import MultistartRecord, check_starts, direct_claim, multistart_solver
 from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
 from maxload.direct.warm_start import guess_from_direct
 from maxload.errors import InvalidValueError
@@ -131,6 +133,9 @@ class DirectResult(Trajectory):
     stats : dict
         IPOPT's statistics (iteration counts, timings, return status).
     task_name : str
+    multistart : MultistartRecord or None
+        Every local optimum of a multistarted solve (``starts`` > 1 in
+        :func:`max_payload_direct`); None for a single start.
     """
 
     kind: ClassVar[str] = "direct"
@@ -161,9 +166,20 @@ class DirectResult(Trajectory):
     hessian: str = "finite-difference"
     stats: dict[str, Any] = field(default_factory=dict)
     task_name: str = ""
+    multistart: MultistartRecord | None = None
 
     def __repr__(self) -> str:
         return short_repr(self, ("success", "status", "payload", "final_time", "method", "nodes"))
+
+    @property
+    def starts(self) -> int:
+        """k, the guesses the NLP was solved from (1 without a multistart)."""
+        return 1 if self.multistart is None else int(self.multistart.starts)
+
+    @property
+    def claim(self) -> str:
+        """What :attr:`payload` is: one local optimum, or the best of k (:func:`direct_claim`)."""
+        return direct_claim(self.starts)
 
     @property
     def points(self) -> int:
@@ -214,6 +230,9 @@ class DirectResult(Trajectory):
             "n_variables": int(self.n_variables),
             "n_constraints": int(self.n_constraints),
             "hessian": self.hessian,
+            "starts": self.starts,
+            "claim": self.claim,
+            **({} if self.multistart is None else {"multistart": self.multistart.summary()}),
         }
 
 
@@ -346,8 +365,18 @@ def max_payload_direct(
     hessian: Literal["finite-difference", "limited-memory"] = "finite-difference",
     verbose: bool = False,
     ipopt_options: dict[str, Any] | None = None,
+    starts: int = 1,
+    executor: Executor | None = None,
+    seed: int = 0,
+    guesses: Sequence[Trajectory] = (),
 ) -> DirectResult:
     """The maximum payload by direct transcription and IPOPT (see the module docstring).
+
+    ``starts=1`` (the default) solves once, from ``warm_start`` or the straight line:
+    one local optimum of the NLP.  ``starts=k > 1`` is
+    :func:`maxload.direct.multistart.multistart_direct` (k guesses, coarse screening,
+    the best refined; ``warm_start`` then counts as one of ``guesses``): the best of
+    k local optima, with all of them on :attr:`DirectResult.multistart`.
 
     Parameters
     ----------
@@ -373,12 +402,29 @@ def max_payload_direct(
         Let IPOPT print its iterations.
     ipopt_options
         Extra IPOPT options (e.g. ``{"mu_strategy": "monotone"}``).
+    starts
+        k, the number of guesses: an integer ≥ 1, and with ``guesses`` ≥ 1 + the
+        guesses given (``warm_start`` included).
+    executor
+        With ``starts`` > 1: a :class:`concurrent.futures.Executor` the solves run on
+        (None: one after the other).
+    seed
+        With ``starts`` > 1: seed of the via configurations.
+    guesses
+        With ``starts`` > 1: more guesses (TPBVP or direct solutions).
 
     Returns
     -------
     DirectResult
         Non-convergence is a status (``success = False``), never an exception.
     """
+    given = [*([] if warm_start is None else [warm_start]), *guesses]
+    k = check_starts(starts, 1 + len(given) if guesses or starts != 1 else 1)
+    if k > 1:  # the solver maxload.direct.multistart registered (it imports this module)
+        more = dict(method=method, tol=tol, max_iter=max_iter, hessian=hessian, seed=seed)
+        return multistart_solver()(
+            task, k, nodes, ipopt_options=ipopt_options, executor=executor, guesses=given, **more
+        )
     t_start = time.perf_counter()
     if hessian not in HESSIANS:
         raise InvalidValueError("hessian", hessian, f"one of {list(HESSIANS)}")
@@ -419,15 +465,20 @@ def solve_transcription(
     verbose: bool = False,
     ipopt_options: dict[str, Any] | None = None,
     result_type: type[DirectResult] | None = None,
+    initial: np.ndarray | None = None,
 ) -> DirectResult:
     """Solve a built transcription (either objective) with IPOPT and package the result.
 
     Parameters as :func:`max_payload_direct`; ``result_type`` is the
-    :class:`DirectResult` subclass to build (default DirectResult).
+    :class:`DirectResult` subclass to build (default DirectResult); ``initial`` a
+    ready (n_w,) starting point w₀ (instead of ``warm_start``).
     """
     import casadi as ca
 
-    w0 = np.clip(prob.initial_guess(warm_start), prob.lbw, prob.ubw)
+    w0 = prob.initial_guess(warm_start) if initial is None else np.array(initial, dtype=float)
+    if w0.shape != (prob.n_w,):
+        raise InvalidValueError("initial", w0.shape, f"a vector of {prob.n_w} values")
+    w0 = np.clip(w0, prob.lbw, prob.ubw)
     if prob.objective == "cost":
         w0[0] = prob.lbw[0]
     g_cb, jac_cb, hess_cb, f_cb = _casadi_functions(prob)
