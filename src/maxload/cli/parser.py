@@ -251,6 +251,15 @@ def build_parser() -> argparse.ArgumentParser:
         choices=DIRECT_SCHEMES,
         help=f"collocation of the direct method (default {DIRECT_SCHEMES[0]})",
     )
+    p.add_argument(
+        "--starts",
+        type=_pos_int,
+        default=1,
+        metavar="K",
+        help="guesses of the direct NLP, in --method direct/both and in the certification: "
+        "its limit is the best of K local optima (default 1: one local optimum, from the "
+        "straight-line guess)",
+    )
 
     p = verb("tpbvp", "solve the TPBVP at one payload and verify it", [out_options])
     p.add_argument("task", metavar="TASK")

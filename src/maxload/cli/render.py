@@ -164,7 +164,11 @@ def summary_table(summary: Summary) -> str:
             text += f", {rule}, {search.retries} retries"
         rows.append(("probes", text))
     if search and search.direct_payload is not None:
-        text = f"{cell(search.direct_payload)} kg (direct method, NLP maximum)"
+        claim = search.direct_claim or "direct NLP maximum"
+        spread = search.direct_spread
+        text = f"{cell(search.direct_payload)} kg ({claim}" + (
+            f", spread {cell(spread)} kg)" if spread is not None else ")"
+        )
         if search.gap_message:
             text += f"; {search.gap_message}"
         rows.append(("direct limit", text))
@@ -205,6 +209,12 @@ def _direct_rows(sol: dict, ver: Any) -> list[tuple[str, str]]:
             f"constraint violation {cell(sol.get('constraint_violation'))}",
         ),
     ]
+    if sol.get("claim"):
+        ms = sol.get("multistart") or {}
+        text = str(sol["claim"])
+        if ms.get("spread") is not None:
+            text += f" (best from {ms.get('best')!r}, spread {cell(ms['spread'])} kg)"
+        rows.append(("optimum", text))
     if ver:
         rows.append(("replay error", f"{cell(ver.final_error)} (final state, open loop)"))
     return rows

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from maxload._files import jsonable
+from maxload.direct.optima import direct_claim
 from maxload.errors import ResultFileError
 from maxload.results.names import (
     COMPLETE,
@@ -315,15 +316,22 @@ class SearchSection(Record):
     ``rule`` (``"robust"``/``"plain"``), ``retries`` (attempts after the first
     over all probes), ``outcomes`` (probes per outcome), ``bracket_proved``
     (the bracket's upper end is proved infeasible), and the certification by
-    the direct method: ``direct_payload`` [kg], ``certified`` (None when not
-    asked), ``gap`` [kg], ``gap_relative`` [1], ``gap_cause`` and ``gap_message``.
+    the direct method: ``direct_payload`` [kg] (the best of ``direct_starts`` local
+    optima of the direct NLP, ``direct_claim`` in words, their spread
+    ``direct_spread`` [kg]), ``certified`` (None when not asked), ``gap`` [kg],
+    ``gap_relative`` [1], ``gap_cause`` and ``gap_message``.
     """
+
+    OPTIONAL: ClassVar[tuple[str, ...]] = ("direct_starts", "direct_claim", "direct_spread")
 
     rule: str = "robust"
     retries: int = 0
     outcomes: dict[str, int] = field(default_factory=dict)
     bracket_proved: bool = False
     direct_payload: float | None = None
+    direct_starts: int | None = None
+    direct_claim: str | None = None
+    direct_spread: float | None = None
     certified: bool | None = None
     gap: float | None = None
     gap_relative: float | None = None
@@ -342,6 +350,9 @@ class SearchSection(Record):
             outcomes=outcomes,
             bracket_proved=bool(result.bracket_proved),
             direct_payload=finite(result.direct_payload),
+            direct_starts=result.direct_starts,
+            direct_claim=None if not result.direct_starts else direct_claim(result.direct_starts),
+            direct_spread=finite(result.direct_spread),
             certified=result.certified,
             gap=finite(result.gap),
             gap_relative=finite(result.gap_relative),

@@ -69,7 +69,7 @@ OUTCOME_MEANINGS: dict[Outcome, str] = {
     ),
     Outcome.INFEASIBLE: (
         "proved: an actuator cannot hold a boundary configuration at rest, or the payload "
-        "exceeds the direct method's maximum by more than its proof margin"
+        "exceeds the best local optimum of the direct NLP found by more than its proof margin"
     ),
 }
 
@@ -258,10 +258,16 @@ class PayloadResult:
     bracket_proved : bool
         The upper end of the bracket is proved infeasible (outcome ``"infeasible"``).
     direct_payload : float or None [kg]
-        The direct method's maximum payload (``certify=True``, or when the robust
-        search needed it for a proof).
+        The best local optimum of the direct NLP found (``certify=True``, or when the
+        robust search needed it for a proof): the best of :attr:`direct_starts`, not an
+        upper bound on the true maximum.
     direct : DirectResult or None
         Its solution.
+    direct_starts : int or None
+        k: the direct NLP's starts (cold multistart and warm starts) behind
+        ``direct_payload``.
+    direct_spread : float or None [kg]
+        Largest minus smallest of their converged local optima (None with fewer than two).
     gap : float or None [kg]
         ``direct_payload − payload`` after certification.
     gap_relative : float or None [1]
@@ -294,6 +300,8 @@ class PayloadResult:
     bracket_proved: bool = False
     direct_payload: float | None = None
     direct: DirectResult | None = None
+    direct_starts: int | None = None
+    direct_spread: float | None = None
     gap: float | None = None
     gap_relative: float | None = None
     gap_cause: str | None = None

@@ -27,7 +27,9 @@ Fig. 1 as printed: the first solver failure counts.
 
 Certification (the default, as ``maxload solve``)
 -------------------------------------------------
-``certify=True`` runs the direct method after the search; when its limit
+``certify=True`` runs the direct method after the search (``direct_starts`` = k
+guesses: its limit is the best of k local optima of the direct NLP, not an upper
+bound on the true maximum); when that limit
 exceeds the indirect result by more than :data:`CERTIFY_GAP`, or by more than
 the accuracy e, the indirect search resumes upward from the direct solution
 (bisection between the two, each probe also tried from a guess built from the
@@ -242,6 +244,7 @@ def max_payload(
     bracketing: str = "fig1",
     best_mesh: Mapping[str, Any] | None = None,
     on_best: Callable[[Any], None] | None = None,
+    direct_starts: int = 1,
 ) -> PayloadResult:
     """The Fig. 1 search for the maximum payload, robust to solver failures, certified.
 
@@ -292,6 +295,10 @@ def max_payload(
     on_best
         Called with the new best solution after every feasible probe that
         solved (before ``callback``; the CLI's checkpoint writes its mesh).
+    direct_starts
+        k of the direct method's cold multistart (proofs and certification; 1: its
+        quintic guess alone).  The result records k (:attr:`PayloadResult.direct_starts`,
+        cold and warm starts) and the spread of the local optima.
 
     Returns
     -------
@@ -313,7 +320,7 @@ def max_payload(
         raise InvalidValueError("bracketing", bracketing, '"fig1" with robust=False')
     strategies = tuple(retries) if robust else ()
     rule = "robust" if robust else "plain"
-    direct = DirectLimit(task) if (robust or certify) else None
+    direct = DirectLimit(task, starts=direct_starts) if (robust or certify) else None
     t0 = time.perf_counter()
     listener = callback
     if on_best is not None:
@@ -330,7 +337,12 @@ def max_payload(
     def direct_fields() -> dict:
         if direct is None or direct.result is None:
             return {}
-        return {"direct_payload": direct.payload, "direct": direct.result}
+        return {
+            "direct_payload": direct.payload,
+            "direct": direct.result,
+            "direct_starts": direct.starts,
+            "direct_spread": direct.spread,
+        }
 
     shortfalls = static_shortfalls(task, mp_min)  # the one static check of the search
     hinted = False
@@ -485,6 +497,8 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
     out = {
         "direct_payload": direct.payload,
         "direct": direct.result,
+        "direct_starts": direct.starts,
+        "direct_spread": direct.spread,
         "gap": gap,
         "gap_relative": rel,
     }
@@ -498,8 +512,8 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
             certified=True,
             gap_cause=None,
             gap_message=(
-                f"certified: the direct limit {direct.payload:.4g} kg is within "
-                f"{100 * CERTIFY_GAP:g} % ({100 * rel:+.2f} %){gained}"
+                f"certified: within {100 * CERTIFY_GAP:g} % ({100 * rel:+.2f} %) of "
+                f"{direct.claim}, {direct.payload:.4g} kg{gained}"
             ),
         )
         return out

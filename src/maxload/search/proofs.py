@@ -2,11 +2,12 @@
 
 Two proofs make a failed probe ``"infeasible"`` (not just a solver failure):
 an actuator cannot hold a boundary configuration at rest
-(:func:`static_shortfalls`), or the payload exceeds the direct method's maximum
-(:class:`DirectLimit`: the NLP of :mod:`maxload.direct.nlp` with every bound,
-base drive included, extrapolated to a fine mesh, plus
-:data:`DIRECT_PROOF_MARGIN`).  The NLP is solved by a local method, so the
-second proof is as strong as its optimum is global; it is the best evidence the
+(:func:`static_shortfalls`), or the payload exceeds the best local optimum of the
+direct NLP found (:class:`DirectLimit`: the NLP of :mod:`maxload.direct.nlp` with
+every bound, base drive included, solved from k starts, extrapolated to a fine
+mesh, plus :data:`DIRECT_PROOF_MARGIN`).  The NLP is solved by a local method, so
+the second proof is as strong as that optimum is global (the best of k local
+optima, not an upper bound on the true maximum); it is the best evidence the
 package has.  :func:`diagnose` says which actuator runs out when even m_p,min is
 infeasible.
 """
@@ -21,13 +22,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from maxload.direct import DEFAULT_NODES
+from maxload.direct import DEFAULT_NODES, direct_claim
+from maxload.direct.optima import check_starts
 from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
 from maxload.search.outcomes import Diagnosis
 from maxload.task import Task
 from maxload.trajectory import same_time
 
 if TYPE_CHECKING:
+    from concurrent.futures import Executor
+
     from maxload.direct.nlp import DirectResult
 
 log = logging.getLogger(__name__)
@@ -61,13 +65,15 @@ def base_bound_ratio(task: Task, sol: TPBVPResult) -> float | None:
 
 
 class DirectLimit:
-    """The direct method's maximum payload of a task, solved on demand.
+    """The best local optimum of a task's direct NLP, solved on demand.
 
     Used by the robust search for proofs of infeasibility, for guesses at a
     payload, and by ``certify``.  The NLP (:func:`maxload.direct.nlp.max_payload_direct`,
-    ``nodes`` trapezoidal nodes) is solved from its cold quintic guess and from
-    the best TPBVP solution so far (the NLP is not convex: from different
-    starts IPOPT can find different local maxima; the largest is kept).  A
+    ``nodes`` trapezoidal nodes) is solved from its cold quintic guess (or, with
+    ``starts`` > 1, multistarted: :mod:`maxload.direct.multistart`) and from the
+    best TPBVP solution so far (the NLP is not convex: from different starts IPOPT
+    can find different local maxima; the largest is kept, and :attr:`claim` says
+    of how many it is the best).  A
     second solve on half the nodes gives a Richardson estimate of the limit of
     the continuous problem (the trapezoidal payload converges at second order).
 
@@ -77,6 +83,10 @@ class DirectLimit:
         The task.
     nodes
         Mesh nodes of the NLP [1].
+    starts
+        k of the cold solve's multistart (1: the quintic guess alone).
+    executor
+        Where the multistart's solves run (None: in this process).
 
     Attributes
     ----------
@@ -85,12 +95,21 @@ class DirectLimit:
     estimate : float [kg]
         ``m_N + max(0, (m_N − m_{N/2}) / 3)`` from the best solution (nan before any).
     solves : list of dict
-        Every NLP solve: ``kind``, ``nodes``, ``payload`` [kg], ``success``, ``time`` [s].
+        Every NLP solve: ``kind``, ``nodes``, ``payload`` [kg], ``success``, ``time`` [s],
+        ``starts`` (k).
     """
 
-    def __init__(self, task: Task, nodes: int = DEFAULT_NODES) -> None:
+    def __init__(
+        self,
+        task: Task,
+        nodes: int = DEFAULT_NODES,
+        starts: int = 1,
+        executor: Executor | None = None,
+    ) -> None:
         self.task = task
         self.nodes = int(nodes)
+        self.starts_cold = check_starts(starts)
+        self.executor = executor
         self.result: DirectResult | None = None
         self.estimate = math.nan
         self.solves: list[dict] = []
@@ -108,16 +127,46 @@ class DirectLimit:
         """Wall time of all NLP solves [s]."""
         return float(sum(x["time"] for x in self.solves))
 
+    def _optima(self) -> list[dict]:
+        return [x for x in self.solves if x["kind"] in ("cold", "warm")]
+
+    @property
+    def starts(self) -> int:
+        """k: the starts of the cold and warm solves so far, whose best is :attr:`payload`."""
+        return int(sum(x["starts"] for x in self._optima()))
+
+    @property
+    def claim(self) -> str:
+        """What :attr:`payload` is, in words (:func:`maxload.direct.direct_claim`)."""
+        return direct_claim(max(self.starts, 1))
+
+    @property
+    def spread(self) -> float | None:
+        """Largest minus smallest converged local optimum on the NLP's mesh [kg].
+
+        Over the cold multistart's refined optima and the warm solves; None with
+        fewer than two.
+        """
+        found: list[float] = []
+        for x in self._optima():
+            found += x["optima"]
+        return float(max(found) - min(found)) if len(found) > 1 else None
+
     @property
     def payload(self) -> float | None:
         """The best direct maximum [kg] (None before a converged solve)."""
         return None if self.result is None else float(self.result.payload)
 
-    def _solve(self, kind: str, task: Task, nodes: int, warm) -> DirectResult:
+    def _solve(self, kind: str, task: Task, nodes: int, warm, starts: int = 1) -> DirectResult:
         from maxload.direct.nlp import max_payload_direct
 
         t0 = time.perf_counter()
-        res = max_payload_direct(task, nodes, warm_start=warm)
+        more = {} if starts == 1 else {"starts": starts, "executor": self.executor}
+        res = max_payload_direct(task, nodes, warm_start=warm, **more)
+        if res.multistart is not None:
+            optima = res.multistart.payloads("fine")
+        else:
+            optima = [float(res.payload)] if res.success else []
         self.solves.append(
             {
                 "kind": kind,
@@ -125,6 +174,8 @@ class DirectLimit:
                 "payload": float(res.payload),
                 "success": bool(res.success),
                 "time": time.perf_counter() - t0,
+                "starts": int(res.starts),
+                "optima": optima,
             }
         )
         log.info("direct (%s, %d nodes): %.5g kg, %s", kind, nodes, res.payload, res.message)
@@ -148,7 +199,7 @@ class DirectLimit:
         """
         if not self._cold_done:
             self._cold_done = True
-            self._consider(self._solve("cold", self.task, self.nodes, None))
+            self._consider(self._solve("cold", self.task, self.nodes, None, self.starts_cold))
         if warm is not None and warm.success and same_time(warm.final_time, self.task.final_time):
             below = self.result is None or warm.payload > self.result.payload
             if warm.payload > self._warm_from and (below or self._warm_from == -math.inf):
@@ -251,7 +302,7 @@ def infeasibility_proof(
         direct.update(warm)
         if payload > direct.bound:
             return (
-                f"direct method: the NLP's maximum is {direct.payload:.5g} kg "
+                f"direct method: {direct.claim} is {direct.payload:.5g} kg "
                 f"(≈ {direct.estimate:.5g} kg on a fine mesh) < {payload:.5g} kg"
             )
     return ""

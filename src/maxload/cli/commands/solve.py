@@ -85,8 +85,10 @@ def check_rule(args: argparse.Namespace) -> None:
 
 
 def rule_args(args: argparse.Namespace) -> list[str]:
-    """The ``--bracketing``, ``--plain`` and ``--no-certify`` options of a search command."""
+    """The ``--bracketing``, ``--starts``, ``--plain`` and ``--no-certify`` options of a search."""
     out = [] if getattr(args, "bracketing", "fig1") == "fig1" else ["--bracketing", "direct"]
+    if getattr(args, "starts", 1) != 1:
+        out += ["--starts", str(args.starts)]
     if getattr(args, "plain", False):
         return [*out, "--plain"]
     return out if getattr(args, "certify", True) else [*out, "--no-certify"]
@@ -185,6 +187,7 @@ def run_search(
             robust=not args.plain,
             certify=args.certify and not args.plain,
             bracketing=args.bracketing,
+            direct_starts=getattr(args, "starts", 1),
         )
     except KeyboardInterrupt:
         progress.close()
@@ -215,9 +218,14 @@ def run_direct(args: argparse.Namespace, task: Task) -> DirectRun:
     from maxload.direct.nlp import max_payload_direct
     from maxload.verification import verify_direct
 
-    note(f"direct method on {task.name}: {args.scheme} collocation, {args.nodes} nodes, IPOPT ...")
-    res = max_payload_direct(task, args.nodes, method=args.scheme)
-    found = f"m_p = {res.payload:.4f} kg, " if res.success else ""
+    k = getattr(args, "starts", 1)
+    starts = f", {k} starts" if k > 1 else ""
+    note(
+        f"direct method on {task.name}: {args.scheme} collocation, {args.nodes} nodes"
+        f"{starts}, IPOPT ..."
+    )
+    res = max_payload_direct(task, args.nodes, method=args.scheme, starts=k)
+    found = f"m_p = {res.payload:.4f} kg ({res.claim}), " if res.success else ""
     note(f"  {res.message}: {found}{res.iterations} iterations, {res.solve_time:.2f} s")
     ver = None
     timings = {"solve": float(res.solve_time)}
