@@ -379,6 +379,7 @@ def multistart_direct(
     t_start = time.perf_counter()
     guesses = list(guesses)
     k = check_starts(starts, 1 + len(guesses))
+    nodes = check_starts(nodes, 3, "nodes")
     refine = check_starts(refine, 1, "refine")
     coarse_nodes = check_starts(coarse_nodes, 3, "coarse_nodes")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -440,6 +441,7 @@ def multistart_direct(
         again = [
             dataclasses.replace(
                 j,
+                kind="w0",  # from the coarse solution (a min-cost start is not solved again)
                 stage="fine",
                 nodes=int(nodes),
                 settings=settings,
