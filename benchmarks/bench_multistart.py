@@ -91,9 +91,9 @@ def main() -> None:
     }
     for key, val in out.items():
         print(f"{key:>36}: {val}")
-    if args.json:
+    if args.json:  # with every local optimum (start, mesh, payload, status, via)
         with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(out, fh, indent=1)
+            json.dump({**out, "record": rec.summary()}, fh, indent=1)
 
 
 if __name__ == "__main__":

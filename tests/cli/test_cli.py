@@ -305,6 +305,17 @@ def test_solve_direct_json_hermite_simpson():
     assert s["verification"]["final_error"] < 1e-3
 
 
+def test_solve_direct_multistart_records_every_optimum():
+    proc = ok(run("solve", TASK, "--method", "direct", "--nodes", "40", "--starts", "3", "--json"))
+    s = json.loads(proc.stdout)
+    sol = s["solution"]
+    assert sol["starts"] == 3 and sol["claim"] == "the best of 3 local optima of the direct NLP"
+    labels = [o["label"] for o in sol["multistart"]["optima"]]
+    assert labels[:2] == ["min-cost", "via 1"] and "straight line" in labels
+    assert s["payload"] == pytest.approx(SINGLE_LINK_PAYLOAD, rel=DIRECT_RTOL)
+    assert "3 starts" in proc.stderr
+
+
 def test_solve_both_compares_the_methods(tmp_path):
     out = tmp_path / "b"
     proc = ok(run("solve", TASK, "--method", "both", "--nodes", "60", "--out", str(out)))
@@ -441,6 +452,8 @@ def test_other_verbs_refuse_a_non_result(tmp_path, verb):
         (("solve", TASK, "--method", "direct", "--nodes", "1"), "--nodes"),
         (("solve", TASK, "--method", "both", "--scheme", "euler"), "--scheme"),
         (("solve", TASK, "--method", "fast"), "--method"),
+        (("solve", TASK, "--method", "direct", "--starts", "0"), "--starts"),
+        (("solve", TASK, "--method", "direct", "--starts", "2.5"), "--starts"),
         (("solve", TASK, "--nodes", "50"), "--method direct"),
         (("solve", TASK, "--bracketing", "direct", "--plain"), "--plain"),
         (("solve", TASK, "--bracketing", "golden"), "--bracketing"),

@@ -129,6 +129,19 @@ def test_bad_input_is_a_clear_error(case2: maxload.Task) -> None:
         ms.multistart_direct(changed, 2, NODES, executor=pool)
 
 
+def test_a_certified_search_records_k_and_the_claim() -> None:
+    from maxload.results.sections import SearchSection
+
+    single = maxload.load_task("single-link")
+    res = maxload.max_payload(single, direct_starts=3)
+    assert res.certified and res.direct_starts >= 3  # the cold multistart, plus warm starts
+    assert "local optima of the direct NLP" in res.gap_message
+    sec = SearchSection.of(res).to_dict()
+    assert sec["direct_starts"] == res.direct_starts
+    assert sec["direct_claim"] == direct_claim(res.direct_starts)
+    assert "direct_spread" in sec
+
+
 def test_the_claim_wording() -> None:
     assert direct_claim(1) == "one local optimum of the direct NLP"
     assert direct_claim(5) == "the best of 5 local optima of the direct NLP"
