@@ -108,6 +108,16 @@ def test_a_guess_is_one_start(case2: maxload.Task) -> None:
     assert labels[0] == "guess 1" and ms.MIN_COST not in labels
 
 
+def test_an_indirect_solution_is_a_guess() -> None:
+    single = maxload.load_task("single-link")
+    sol = maxload.solve_tpbvp(single, 1.0)
+    assert sol.success
+    res = ms.multistart_direct(single, 2, NODES, coarse_nodes=COARSE, guesses=[sol])
+    coarse = res.multistart.stage("coarse")
+    assert [o.label for o in coarse] == ["guess 1"] and coarse[0].success
+    assert res.success and res.payload >= max_payload_direct(single, NODES).payload
+
+
 def test_bad_input_is_a_clear_error(case2: maxload.Task) -> None:
     for bad in (0, -1, 2.5, True, "3", None):
         with pytest.raises(InvalidValueError, match="starts"):
