@@ -13,7 +13,10 @@ before the multistart), then ``max_payload_direct(task, starts=K)`` on a
 best solution's open-loop replay (:func:`maxload.verify_direct`).  Prints the
 payloads, the wall times and their ratio, the basins the coarse screening found,
 the refined optima, the best motion's joint ranges and the via configuration of
-its start.  Not a pytest test.
+its start.  Because the wall times depend on the load, it also reports processor
+times: of the k = 1 solve, of every job (in its worker), and their schedule on
+``--workers`` cores in the pool's order (``unloaded_estimate_time``: what the
+multistart takes on cores of its own).  Not a pytest test.
 """
 
 from __future__ import annotations
@@ -37,6 +40,15 @@ def _warm(_: int) -> int:
     return os.getpid()
 
 
+def _makespan(costs: list[float], workers: int) -> float:
+    """Finish time of jobs taken in order by the first free of ``workers`` (a pool's FIFO)."""
+    free = [0.0] * workers
+    for c in costs:
+        i = min(range(workers), key=free.__getitem__)
+        free[i] += c
+    return max(free) if costs else 0.0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", default="puma-track")
@@ -48,16 +60,22 @@ def main() -> None:
     task = maxload.load_task(args.task)
 
     max_payload_direct(task, 10)  # imports CasADi/IPOPT in this process before any clock
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     one = max_payload_direct(task)
-    t_one = time.perf_counter() - t0
+    t_one, cpu_one = time.perf_counter() - t0, time.process_time() - c0
 
     with ProcessPoolExecutor(args.workers) as pool:
         pids = set(pool.map(_warm, range(4 * args.workers)))
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         best = max_payload_direct(task, starts=args.starts, executor=pool, seed=args.seed)
-        t_multi = time.perf_counter() - t0
+        t_multi, cpu_parent = time.perf_counter() - t0, time.process_time() - c0
     rec = best.multistart
+    # processor time of every solve, scheduled as the pool takes them: the wall time the
+    # multistart would take on `workers` cores of its own
+    fine = rec.stage("fine")
+    first = [fine[0].process_time] + [o.process_time for o in rec.stage("coarse")]
+    refined = [o.process_time for o in fine[1:]]
+    cpu_wall = _makespan(first, args.workers) + _makespan(refined, args.workers) + cpu_parent
     ver = maxload.verify_direct(best, task)
     start = next((o for o in rec.optima if o.label == rec.best and o.via is not None), None)
     coarse = rec.stage("coarse")
@@ -77,6 +95,11 @@ def main() -> None:
         "time": t_multi,
         "ratio": t_multi / t_one,
         "coarse_solve_time_sum": float(sum(o.time for o in coarse)),
+        "k1_process_time": cpu_one,
+        "jobs_process_time_sum": float(sum(first) + sum(refined)),
+        "parent_process_time": cpu_parent,
+        "unloaded_estimate_time": cpu_wall,
+        "unloaded_estimate_ratio": cpu_wall / cpu_one,
         "coarse_basins": [round(b, 4) for b in rec.basins("coarse")],
         "coarse_converged": sum(o.success for o in coarse),
         "fine": [(o.label, round(o.payload, 4), o.success) for o in rec.stage("fine")],

@@ -67,7 +67,7 @@ from maxload.direct.solve import DIRECT_TOLERANCE, DirectResult, max_payload_dir
 from maxload.direct.solve import solve_transcription as _solve_transcription
 from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
 from maxload.errors import InvalidValueError
-from maxload.trajectory import Trajectory
+from maxload.trajectory import Trajectory, same_time
 
 if TYPE_CHECKING:
     from maxload.task import Task
@@ -219,7 +219,7 @@ _TASKS: dict[tuple, Task] = {}
 
 def _same_problem(a: Task, b: Task) -> bool:
     """Whether two tasks state the same maximum-payload NLP (what a job relies on)."""
-    if a.final_time != b.final_time or a.search.payload_min != b.search.payload_min:
+    if not same_time(a.final_time, b.final_time) or a.search.payload_min != b.search.payload_min:
         return False
     if (a.base_actuators is None) != (b.base_actuators is None):
         return False
@@ -254,7 +254,17 @@ class _Job:
 
 
 def run_job(job: _Job) -> DirectResult:
-    """Solve one job in whatever process this is (module level: picklable)."""
+    """Solve one job in whatever process this is (module level: picklable).
+
+    The processor time of the solve goes into ``stats["process_time"]`` [s].
+    """
+    cpu = time.process_time()
+    res = _solve_job(job)
+    res.stats["process_time"] = time.process_time() - cpu
+    return res
+
+
+def _solve_job(job: _Job) -> DirectResult:
     task = job.task if job.task is not None else job.shipped.task()
     s = job.settings
     if job.kind == "straight":
@@ -292,6 +302,7 @@ def _optimum(job: _Job, res: DirectResult) -> LocalOptimum:
         message=res.message,
         iterations=int(res.iterations),
         time=float(res.solve_time),
+        process_time=float(res.stats.get("process_time", math.nan)),
         via=job.via,
     )
 

@@ -92,6 +92,8 @@ class LocalOptimum:
     iterations : int
     time : float [s]
         Wall time of the solve (in the process that ran it).
+    process_time : float [s]
+        Its processor time there (what it costs on an unloaded machine).
     via : tuple of float or None [rad or m]
         The via configuration of a ``"via"`` start.
     """
@@ -105,6 +107,7 @@ class LocalOptimum:
     message: str
     iterations: int
     time: float
+    process_time: float = math.nan
     via: tuple[float, ...] | None = None
 
     def summary(self) -> dict:
@@ -119,6 +122,7 @@ class LocalOptimum:
             "message": self.message,
             "iterations": int(self.iterations),
             "time": float(self.time),
+            "process_time": float(self.process_time),
         }
         if self.via is not None:
             out["via"] = [float(x) for x in self.via]
