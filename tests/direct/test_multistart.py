@@ -131,6 +131,8 @@ def test_bad_input_is_a_clear_error(case2: maxload.Task) -> None:
         max_payload_direct(case2, NODES, starts=2, seed=-1)
     with pytest.raises(InvalidValueError, match="guesses"):
         ms.multistart_direct(case2, 2, NODES, guesses=[np.zeros(3)])
+    with pytest.raises(InvalidValueError, match="direct_starts"):
+        maxload.max_payload(case2, direct_starts=0)
     with pytest.raises(InvalidValueError, match="refine"):
         ms.multistart_direct(case2, 2, NODES, refine=0)
     # a task changed in code cannot travel to workers as its document

@@ -51,6 +51,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from maxload._checks import ACCURACY_MIN_KG, check_search_steps
+from maxload.direct.optima import check_starts
 from maxload.errors import InvalidValueError
 from maxload.search.bracket import GRID_DECIMALS, Evaluation, Fig1Bracket, grid_step
 from maxload.search.min_time import min_time
@@ -320,7 +321,8 @@ def max_payload(
         raise InvalidValueError("bracketing", bracketing, '"fig1" with robust=False')
     strategies = tuple(retries) if robust else ()
     rule = "robust" if robust else "plain"
-    direct = DirectLimit(task, starts=direct_starts) if (robust or certify) else None
+    k = check_starts(direct_starts, 1, "direct_starts")
+    direct = DirectLimit(task, starts=k) if (robust or certify) else None
     t0 = time.perf_counter()
     listener = callback
     if on_best is not None:
