@@ -331,8 +331,14 @@ def task_from_toml(text: str, source: str = "<string>", base_dir: Path | None = 
     return task_from_dict(doc, source=source, base_dir=base_dir)
 
 
-def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = None) -> Task:
-    """Validate a task given as a (TOML-like) dictionary; see :func:`load_task`."""
+def task_from_dict(
+    doc: dict, source: str = "<dict>", base_dir: Path | None = None, robot: Robot | None = None
+) -> Task:
+    """Validate a task given as a (TOML-like) dictionary; see :func:`load_task`.
+
+    ``robot``: use this robot instead of loading the one ``[robot]`` names (a
+    result's stored copy of it); the table is still checked and its gravity applied.
+    """
     top = TableReader(doc, "", source)
     top.check_unknown(_TOP_KEYS)
     name = _printable(top, "name", "task", MAX_NAME_LENGTH)
@@ -341,7 +347,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
 
     # robot
     rt = top.table_of("robot", required=True)
-    robot = read_robot(rt, source, base_dir)
+    robot = read_robot(rt, source, base_dir, robot)
     m = robot.n_arm
 
     # base motion

@@ -26,8 +26,14 @@ from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
 MAX_GRAVITY = 1e4
 
 
-def read_robot(rt: TableReader, source: str | None, base_dir: Path | None) -> Robot:
+def read_robot(
+    rt: TableReader, source: str | None, base_dir: Path | None, given: Robot | None = None
+) -> Robot:
     """The robot of a ``[robot]`` table, with its gravity set.
+
+    ``given`` is the robot to use instead of loading the one the table names
+    (a result directory's stored copy of it): the table is still checked, its
+    gravity applied to ``given``.
 
     Raises
     ------
@@ -51,6 +57,9 @@ def read_robot(rt: TableReader, source: str | None, base_dir: Path | None) -> Ro
         for key in ("base", "side"):
             if rt.has(key):
                 raise rt.err(key, "only with robot.mount")
+    if given is not None:
+        given.set_gravity(gravity)
+        return given
     try:
         if arm is not None:
             from maxload.model.mount import mount

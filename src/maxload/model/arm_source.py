@@ -5,7 +5,8 @@ such as ``"ur5"``), :func:`parse_urdf` reads it with yourdfpy (no meshes, no
 scene graph), :func:`check_tree` checks that its links form one tree, and the
 rewriting steps prepare it for the base: locked joints become ``fixed``,
 ``continuous`` joints ``revolute`` within ±:data:`CONTINUOUS_LIMIT_RAD`, mesh
-file names absolute paths, and names that clash with the base's get the prefix
+file names ``package://`` names inside example-robot-data and absolute paths
+elsewhere (:func:`portable_mesh_name`), and names that clash with the base's get the prefix
 :data:`RENAME_PREFIX`.
 """
 
@@ -368,6 +369,20 @@ def _portable_name(found: Path, source: ArmSource) -> str:
     return str(found)
 
 
+def portable_mesh_name(fname: str, directory: Path | None) -> str | None:
+    """A mesh file name of a URDF in ``directory``, as it works from any directory.
+
+    ``package://PKG/...`` when the mesh lies in example-robot-data (resolved by
+    :func:`mesh_package_dirs` wherever that package is installed), else its
+    absolute path; None when the file cannot be found.  Relative names are
+    taken from ``directory`` (None: only absolute and ``package://`` names resolve).
+    """
+    here = Path(directory) if directory is not None else Path("/nonexistent-directory")
+    source = ArmSource("", str(here), here, None, mesh_package_dirs())
+    found = _resolve_mesh(fname, source)
+    return None if found is None else _portable_name(found, source)
+
+
 def fix_meshes(robot: yourdfpy.Robot, source: ArmSource) -> None:
     """Rewrite mesh names so the written URDF works anywhere; drop geometry whose mesh is lost.
 
@@ -441,6 +456,7 @@ __all__ = [
     "locked_joints",
     "named_defaults",
     "parse_urdf",
+    "portable_mesh_name",
     "prepare_joints",
     "rename_clashes",
     "resolve_arm",

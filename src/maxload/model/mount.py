@@ -19,7 +19,11 @@ made fit for maxload on the way: ``continuous`` joints become ``revolute``
 with limits ±4π (Pinocchio gives a continuous joint two configuration
 entries, cos θ and sin θ), locked joints (by default mimic joints and the
 Panda's fingers) become ``fixed`` at their zero position, and mesh file names
-are made absolute so that the written URDF works from any directory.  The
+are made portable so that the written URDF works from any directory and on any
+machine with example-robot-data: ``package://example-robot-data/robots/...``
+for a mesh of example-robot-data (resolved by
+:func:`~maxload.model.arm_source.mesh_package_dirs`), an absolute path for any
+other mesh.  The
 dynamics never depend on meshes: nothing is loaded from them.
 
 The steps live beside this module: reading and rewriting the arm in
@@ -206,7 +210,8 @@ def mount(
     ``base``, ``carriage``, ``base_x``, ... — the UR URDFs have links
     ``world`` and ``base``) are renamed with the prefix ``"arm_"``
     (``arm_world``, ``arm_base``); the renaming is logged.  Mesh references
-    are rewritten to absolute paths; a visual or collision whose mesh cannot
+    are rewritten as ``package://`` names when the mesh lies in
+    example-robot-data, as absolute paths otherwise; a visual or collision whose mesh cannot
     be found is dropped (with a warning).  ``<transmission>``, ``<gazebo>``,
     ``<mimic>`` and ``<calibration>`` elements are not carried over.
     """

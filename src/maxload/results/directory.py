@@ -14,6 +14,13 @@ A *result directory* holds one run of maxload (names in :mod:`maxload.results.na
     The direct method's solution beside the indirect one (``maxload solve --method both``).
 ``probes.json``
     The search checkpoint (:mod:`maxload.results.checkpoint`).
+``robot.urdf``
+    The URDF of the robot the run used, its meshes named so that it works from
+    any directory (:func:`~maxload.model.portable.portable_urdf`:
+    ``package://`` names of example-robot-data, absolute paths otherwise).
+    :meth:`SavedResult.task` builds the robot from this copy whenever it is
+    there, so a result moved or copied elsewhere verifies, plots and plays back
+    after the original URDF is gone, with the robot it was solved with.
 figures and ``playback.html``
     Written by :mod:`maxload.show`.
 
@@ -32,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from maxload._files import write_json, write_npz
+from maxload._files import write_json, write_npz, write_text
 from maxload.errors import ResultFileError
 from maxload.results.checkpoint import SearchCheckpoint, read_json, write_probes
 from maxload.results.names import (
@@ -40,6 +47,7 @@ from maxload.results.names import (
     LOCK_FILE,
     PLAYBACK_FILE,
     PROBES_FILE,
+    ROBOT_FILE,
     SUMMARY_FILE,
     TRAJECTORY_FILE,
     figure_files,
@@ -177,14 +185,41 @@ def prepare_directory(
         raise ResultFileError(
             f"{d} holds {other}; use --force to replace it, or choose another --out"
         )
-    old = [TRAJECTORY_FILE, DIRECT_TRAJECTORY_FILE, PLAYBACK_FILE, *figure_files(), *stale]
+    old = [
+        TRAJECTORY_FILE,
+        DIRECT_TRAJECTORY_FILE,
+        PLAYBACK_FILE,
+        ROBOT_FILE,
+        *figure_files(),
+        *stale,
+    ]
     if not resume:
         old.append(PROBES_FILE)
     for name in old:
         with contextlib.suppress(FileNotFoundError):
             (d / name).unlink()
+    write_robot_file(d, task)
     write_summary(d, Summary.running(task, kind, command))
     return d
+
+
+def write_robot_file(directory: str | os.PathLike[str], task: Task) -> Path | None:
+    """Write the copy of the task's robot URDF (``robot.urdf``); return its path.
+
+    The meshes are renamed to work from any directory
+    (:func:`~maxload.model.portable.portable_urdf`).  A robot without URDF text
+    (built from a Pinocchio model) has no copy: None, and an old copy is removed.
+    """
+    from maxload.model.portable import portable_urdf
+
+    path = Path(directory) / ROBOT_FILE
+    robot = task.robot
+    if not robot.urdf_xml:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+        return None
+    where = None if robot.urdf_path is None else Path(robot.urdf_path).resolve().parent
+    return write_text(path, portable_urdf(robot.urdf_xml, where))
 
 
 def write_summary(directory: str | os.PathLike[str], summary: Summary) -> Path:
@@ -224,6 +259,7 @@ def write_result(
 
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
+    write_robot_file(d, task)
     sol = result if isinstance(result, TPBVPResult) else result.solution
     _write_trajectory(d / TRAJECTORY_FILE, sol, task)
     section = None
@@ -271,6 +307,7 @@ def write_direct_result(
     """Write a direct-method run into ``directory``: trajectory (when solved), then summary."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
+    write_robot_file(d, task)
     _write_trajectory(d / TRAJECTORY_FILE, result if result.success else None, task)
     summary = Summary.of_direct(
         result, task, verification=verification, timings=timings, command=command
@@ -289,6 +326,7 @@ def write_interrupted(
 ) -> Summary:
     """Write the summary of a search stopped before its end (see :meth:`Summary.interrupted`)."""
     summary = Summary.interrupted(task, probes, bracket, **kwargs)
+    write_robot_file(directory, task)
     write_summary(directory, summary)
     return summary
 
@@ -453,8 +491,13 @@ class SavedResult:
         return traj
 
     def task(self) -> Task:
-        """The task of the run, rebuilt from the stored task record, at the run's final time."""
-        task = self.record.task.task(str(self.path))
+        """The task of the run, rebuilt from the stored task record, at the run's final time.
+
+        The robot comes from the directory's ``robot.urdf`` when it is there (always for
+        results written by this version), else from the task document
+        (:meth:`~maxload.results.sections.TaskRecord.task`).
+        """
+        task = self.record.task.task(str(self.path), self.path)
         tf = self.record.final_time
         if self.has_trajectory:
             tf = self.solution().final_time
@@ -492,5 +535,6 @@ __all__ = [
     "write_direct_result",
     "write_interrupted",
     "write_result",
+    "write_robot_file",
     "write_summary",
 ]

@@ -20,6 +20,8 @@ PROBES_FILE = "probes.json"
 #: The search checkpoint's best solution mesh (solve_bvp's t, y, y' in solver scaling).
 BEST_MESH_FILE = "best_mesh.npz"
 PLAYBACK_FILE = "playback.html"
+#: The URDF of the run's robot, its meshes named portably (:mod:`maxload.model.portable`).
+ROBOT_FILE = "robot.urdf"
 #: The lock file of a result directory a run is writing (a dot file: not a result file).
 LOCK_FILE = ".maxload.lock"
 
@@ -54,6 +56,7 @@ __all__ = [
     "PLAYBACK_FILE",
     "PROBES_FILE",
     "PROBES_SCHEMA",
+    "ROBOT_FILE",
     "RUNNING",
     "SCHEMA",
     "SOLUTION_FIGURES",

@@ -27,12 +27,14 @@ from maxload.results.names import (
     COMPLETE,
     INFEASIBLE,
     PROBES_FILE,
+    ROBOT_FILE,
     SUMMARY_FILE,
 )
 from maxload.task import task_at
 
 if TYPE_CHECKING:
     from maxload.direct.nlp import DirectResult
+    from maxload.model.robot import Robot
     from maxload.search.payload import PayloadResult, Probe
     from maxload.task import Task
 
@@ -249,15 +251,21 @@ class VerificationRecord(Record):
 
 @dataclass
 class TaskRecord:
-    """What a result needs to rebuild its task: its description, document and base directory.
+    """What a result needs to rebuild its task: description, document, base directory, robot.
 
     Written flat into the summary as ``task`` (:meth:`maxload.task.Task.describe`),
-    ``task_document`` and ``task_base_dir``.
+    ``task_document``, ``task_base_dir`` and ``task_robot``.  ``robot`` names the
+    copy of the robot's URDF kept in the result directory
+    (:data:`~maxload.results.names.ROBOT_FILE`, written by
+    :mod:`maxload.results.directory`) with the payload frame and base joints that
+    make a :class:`~maxload.model.robot.Robot` of it; None when the robot has no
+    URDF text (a result written before the copy existed reads so too).
     """
 
     described: dict
     document: dict | None
     base_dir: str | None = None
+    robot: dict | None = None
 
     @property
     def name(self) -> str:
@@ -272,14 +280,25 @@ class TaskRecord:
         base_dir = None
         if task.source and Path(task.source).is_file():
             base_dir = str(Path(task.source).resolve().parent)
-        return cls(task.describe(), task.document, base_dir)
+        robot = None
+        if task.robot.urdf_xml:
+            robot = {
+                "urdf": ROBOT_FILE,
+                "name": task.robot.name,
+                "payload_frame": task.robot.payload_frame,
+                "base_joints": list(task.robot.base_joints),
+            }
+        return cls(task.describe(), task.document, base_dir, robot)
 
     def to_fields(self) -> dict:
-        return {
+        out = {
             "task": self.described,
             "task_document": self.document,
             "task_base_dir": self.base_dir,
         }
+        if self.robot is not None:
+            out["task_robot"] = self.robot
+        return out
 
     @classmethod
     def from_fields(cls, d: dict, where: str = SUMMARY_FILE) -> TaskRecord:
@@ -287,17 +306,36 @@ class TaskRecord:
         if not isinstance(described, dict):
             raise ResultFileError(f"{where}: corrupt summary ('task' must be an object)")
         doc = d.get("task_document")
-        return cls(described, doc if isinstance(doc, dict) else None, d.get("task_base_dir"))
+        robot = d.get("task_robot")
+        if robot is not None and not (
+            isinstance(robot, dict) and isinstance(robot.get("urdf"), str)
+        ):
+            raise ResultFileError(f"{where}: corrupt summary ('task_robot' must name its urdf)")
+        return cls(described, doc if isinstance(doc, dict) else None, d.get("task_base_dir"), robot)
 
-    def task(self, where: str = "result") -> Task:
+    def stored_robot_file(self, directory: str | Path | None) -> Path | None:
+        """The result's copy of the robot's URDF in ``directory``, when it is there."""
+        if directory is None or self.robot is None:
+            return None
+        path = Path(directory) / Path(self.robot["urdf"]).name  # never outside the directory
+        return path if path.is_file() else None
+
+    def task(self, where: str = "result", directory: str | Path | None = None) -> Task:
         """Rebuild the task from the stored document (never from a bundled task's name).
+
+        When ``directory`` (the result directory) holds the copy of the robot's
+        URDF (:meth:`stored_robot_file`), the robot is built from that copy and
+        the document's ``[robot]`` table is only checked: the result reproduces
+        with the robot it was solved with, wherever it is moved and whether or
+        not the original URDF (or a bundled URDF of a later version) still exists.
+        Without the copy the robot is loaded as the document names it.
 
         Raises
         ------
         ResultFileError
-            The record holds no task document.
+            The record holds no task document, or the stored URDF does not load.
         TaskError
-            The document no longer loads (e.g. its URDF moved).
+            The document no longer loads (e.g. its URDF moved and no copy is kept).
         """
         from maxload.task import task_from_dict
 
@@ -305,7 +343,27 @@ class TaskRecord:
             raise ResultFileError(f"{where}: no task document in {SUMMARY_FILE}")
         source = self.described.get("source") or "<result>"
         base = Path(self.base_dir) if self.base_dir else None
-        return task_from_dict(self.document, source=source, base_dir=base)
+        return task_from_dict(
+            self.document, source=source, base_dir=base, robot=self._stored_robot(directory)
+        )
+
+    def _stored_robot(self, directory: str | Path | None) -> Robot | None:
+        from maxload.errors import MaxloadError
+        from maxload.model.robot import Robot
+
+        path = self.stored_robot_file(directory)
+        if path is None:
+            return None
+        info = self.robot or {}
+        try:
+            return Robot.from_urdf(
+                path,
+                payload_frame=str(info.get("payload_frame", "tool")),
+                base_joints=list(info.get("base_joints", [])),
+                name=info.get("name"),
+            )
+        except MaxloadError as exc:
+            raise ResultFileError(f"{path}: the result's robot does not load ({exc})") from None
 
 
 @dataclass

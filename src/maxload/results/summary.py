@@ -191,7 +191,7 @@ class Summary(Record):
             raise ResultFileError(f"{where}: corrupt summary ('probes' must be a list)")
         rows = d.get("rows")
         rest = {k: v for k, v in d.items() if k not in ("schema", "probes", "rows")}
-        for key in ("task", "task_document", "task_base_dir"):
+        for key in ("task", "task_document", "task_base_dir", "task_robot"):
             rest.pop(key, None)
         return super().from_dict(
             rest,
