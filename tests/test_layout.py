@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("model",),
     ("base_motion",),
     ("dynamics",),
-    ("task", "tasks", "boundary", "task_robot"),
+    ("task", "tasks", "boundary", "task_robot", "task_limits"),
     ("trajectory",),
     ("indirect",),
     ("direct",),

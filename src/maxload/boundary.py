@@ -18,8 +18,9 @@ forms:
     ``q_seed`` is given in the table).
 
 ``v0``, ``vf`` default to rest.  The resulting joint values must lie within the
-URDF's position limits and the velocities within its velocity limits; a
-violation names the joint.
+joints' position limits and the velocities within their speed limits (the
+URDF's, or the task's ``[limits]``: :mod:`maxload.task_limits`); a violation
+names the joint and where its limit came from.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from maxload._checks import TableReader, short_repr
 from maxload.base_motion import BaseMotion, IKBranch, inverse_kinematics
 from maxload.base_motion.kinematics import pose_inverse_kinematics, rotation_from
 from maxload.errors import MaxloadError, TaskError
+from maxload.model.joint_limits import LIMIT_SLACK, JointLimits
 from maxload.model.robot import Robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -39,15 +41,21 @@ _KEYS = {"q0", "qf", "v0", "vf", "tool0", "toolf", "axes", "branch", "seed", "q_
 
 
 def read_boundary(
-    bt: TableReader, robot: Robot, motion: BaseMotion, source: str | None
+    bt: TableReader,
+    robot: Robot,
+    motion: BaseMotion,
+    source: str | None,
+    limits: JointLimits | None = None,
 ) -> tuple[np.ndarray, np.ndarray, tuple | None]:
     """x₀, x_f (2m,) [rad, rad/s] and the tool targets of a ``[boundary]`` table.
+
+    ``limits``: the arm's limits the boundary states must respect (None: the URDF's).
 
     Raises
     ------
     TaskError
         A malformed field, an unreachable target (with the residual), or a
-        boundary value beyond the URDF's limits (naming the joint).
+        boundary value beyond the joint limits (naming the joint).
     """
     m = robot.n_arm
     bt.check_unknown(_KEYS)
@@ -94,9 +102,10 @@ def read_boundary(
         except MaxloadError as exc:
             raise TaskError("boundary", str(exc), source) from None
         tool_points = (p0, pf)
+    lim = JointLimits.of_robot(robot) if limits is None else limits
     for key, (q, v) in (("0", (q0, v0)), ("f", (qf, vf))):
         where = f"q{key}" if bt.has(f"q{key}") else f"tool{key}"
-        _check_joint_limits(robot, q, v, bt, where)
+        _check_joint_limits(lim, q, v, bt, where)
     return np.concatenate([q0, v0]), np.concatenate([qf, vf]), tool_points
 
 
@@ -139,38 +148,32 @@ def _poses(bt: TableReader, robot: Robot, motion: BaseMotion, source: str | None
     return q["tool0"], q["toolf"], (targets["tool0"], targets["toolf"])
 
 
-#: Slack of the joint-limit check of the boundary configurations [rad or m].
-JOINT_LIMIT_SLACK = 1e-9
-
-
 #: Slack of the limit checks of the boundary states [rad or m, rad/s or m/s].
-JOINT_LIMIT_SLACK = 1e-9
+JOINT_LIMIT_SLACK = LIMIT_SLACK
 
 
 def _check_joint_limits(
-    robot: Robot, q_arm: np.ndarray, v_arm: np.ndarray, reader: TableReader, key: str
+    limits: JointLimits, q_arm: np.ndarray, v_arm: np.ndarray, reader: TableReader, key: str
 ) -> None:
-    """Raise a TaskError naming the joint when a boundary state leaves the URDF's limits.
+    """Raise a TaskError naming the joint when a boundary state leaves its limits.
 
-    Positions are checked against ``<limit lower upper>`` (joints whose URDF gives
-    no range, lower = upper, are not), speeds against ``<limit velocity>`` (where
-    it is given, > 0).
+    Positions are checked against each joint's range (joints with none, as a
+    URDF range with lower = upper, are not), speeds against its speed limit
+    (where it has one); the message says whether the limit is the URDF's or the task's.
     """
-    model = robot.model
-    lower = model.lowerPositionLimit[robot.arm_q]
-    upper = model.upperPositionLimit[robot.arm_q]
-    speed = model.velocityLimit[robot.arm_v]
-    for i, name in enumerate(robot.arm_joints):
-        lo, up, q = lower[i], upper[i], q_arm[i]
-        if lo < up and not (lo - JOINT_LIMIT_SLACK <= q <= up + JOINT_LIMIT_SLACK):
+    for i, name in enumerate(limits.joints):
+        lo, up, q = limits.lower[i], limits.upper[i], q_arm[i]
+        src = "URDF" if limits.position_sources[i] == "urdf" else "task"
+        if not (lo - JOINT_LIMIT_SLACK <= q <= up + JOINT_LIMIT_SLACK):
             raise reader.err(
                 key,
-                f"joint {name!r} at {q:.6g} is outside its URDF limits [{lo:.6g}, {up:.6g}]",
+                f"joint {name!r} at {q:.6g} is outside its {src} limits [{lo:.6g}, {up:.6g}]",
             )
-        if speed[i] > 0 and abs(v_arm[i]) > speed[i] + JOINT_LIMIT_SLACK:
+        speed = limits.velocity[i]
+        src = "URDF" if limits.velocity_sources[i] == "urdf" else "task"
+        if abs(v_arm[i]) > speed + JOINT_LIMIT_SLACK:
             vkey = "v" + key[-1]
             raise reader.err(
                 vkey,
-                f"joint {name!r} at {v_arm[i]:.6g} is beyond its URDF velocity limit "
-                f"{speed[i]:.6g}",
+                f"joint {name!r} at {v_arm[i]:.6g} is beyond its {src} velocity limit {speed:.6g}",
             )

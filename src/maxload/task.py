@@ -71,6 +71,7 @@ from maxload.boundary import read_boundary
 from maxload.errors import InvalidValueError, TaskError, UnknownNameError
 from maxload.model.actuators import DCMotorBounds, bounds_from_table
 from maxload.model.robot import Robot
+from maxload.task_limits import LimitSettings, read_limits
 from maxload.task_robot import read_robot
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -98,6 +99,7 @@ _TOP_KEYS = {
     "accuracy",
     "search",
     "solver",
+    "limits",
 }
 
 
@@ -194,6 +196,12 @@ class Task:
     actuator_sources : tuple of str
         Per arm joint, where its bound came from: ``"task"``, ``"urdf"`` (the
         joint's ``<limit effort velocity>``) or ``"task (per joint)"``.
+    base_actuator_sources : tuple of str
+        The same for the base drive's bounds (empty without ``[base_actuators]``).
+    limits : LimitSettings or None
+        The arm's position and speed limits with their sources, and how the
+        indirect method treats them (:mod:`maxload.task_limits`); None: the
+        URDF's, checked only (see :func:`limit_settings`).
     W1, W2, R : (m, m)
     accuracy : Accuracy
     final_time : float [s]
@@ -226,6 +234,8 @@ class Task:
     tool_points: tuple[np.ndarray, np.ndarray] | None = None
     dynamics: Callable[[Robot, BaseMotion, float], Any] | None = None
     actuator_sources: tuple[str, ...] = ()
+    base_actuator_sources: tuple[str, ...] = ()
+    limits: LimitSettings | None = None
 
     @property
     def path_name(self) -> str:
@@ -266,6 +276,10 @@ class Task:
             "base_actuators": None
             if self.base_actuators is None
             else self.base_actuators.to_dict(),
+            "base_actuator_sources": dict(
+                zip(self.robot.base_joints, self.base_actuator_sources, strict=False)
+            ),
+            "limits": limit_settings(self).describe(),
             "W1": np.diag(self.W1).tolist(),
             "W2": np.diag(self.W2).tolist(),
             "R": np.diag(self.R).tolist(),
@@ -353,9 +367,10 @@ def task_from_dict(
     # base motion
     motion = _base_motion(top.table_of("base_motion"), robot, final_time)
 
-    # boundary conditions
+    # joint limits, then the boundary conditions within them
+    limits = read_limits(top.table_of("limits"), robot)
     x0, xf, tool_points = read_boundary(
-        top.table_of("boundary", required=True), robot, motion, source
+        top.table_of("boundary", required=True), robot, motion, source, limits.limits
     )
 
     # actuators
@@ -367,9 +382,9 @@ def task_from_dict(
         MAX_CONSTANT,
     )
     bat = top.table_of("base_actuators")
-    base_act = None
+    base_act, base_sources = None, ()
     if bat is not None:
-        base_act, _ = bounds_from_table(
+        base_act, base_sources = bounds_from_table(
             bat,
             robot.base_joints,
             robot.model.effortLimit[robot.base_v],
@@ -448,6 +463,8 @@ def task_from_dict(
         actuators=actuators,
         base_actuators=base_act,
         actuator_sources=actuator_sources,
+        base_actuator_sources=tuple(base_sources),
+        limits=limits,
         W1=W1,
         W2=W2,
         R=R,
@@ -502,6 +519,11 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
         return DifferentialDrive(start, end, final_time, offset=offset, heading=heading)
     except InvalidValueError as exc:  # pragma: no cover - the ranges above exclude it
         raise TaskError("base_motion", str(exc), bt.source) from None
+
+
+def limit_settings(task: Task) -> LimitSettings:
+    """The task's joint limits and their treatment (the URDF's, checked, when not given)."""
+    return task.limits if task.limits is not None else LimitSettings.of_robot(task.robot)
 
 
 def task_at(task: Task, final_time: float) -> Task:

@@ -19,13 +19,19 @@ uses scalar fast paths that give the same numbers as the plain version bit for b
 
 Direct solutions (:func:`verify_direct`): the torque the scheme assumes between the
 collocation points, integrated interval by interval.
+
+Both also check the answer's own motion (the solution's q, v on the grid) against
+the arm's joint position and speed limits (the URDF's or the task's ``[limits]``):
+the worst excursion of each joint (how far, when) is reported in ``joint_limits``.
+Neither the paper's problem nor the NLP imposes these limits, so they do not
+decide ``passed``; ``limits_respected`` says whether the motion stays within them.
 """
 
 from __future__ import annotations
 
 from bisect import bisect_right
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -36,6 +42,8 @@ from scipy.interpolate import PPoly
 from maxload.dynamics import _index_slice, _solve
 from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.pmp import PMPProblem, build_problem
+from maxload.model.joint_limits import LimitViolation, limit_violations
+from maxload.task import limit_settings
 
 if TYPE_CHECKING:
     from maxload.direct.solve import DirectResult
@@ -78,6 +86,9 @@ class Verification:
         The same for the base drive when the task gives its bounds (else 0).
     grid_points : int
     message : str
+    joint_limits : list of LimitViolation
+        The worst excursion of each joint beyond its position and speed limits
+        along the solution's motion (empty: within every limit).
     """
 
     passed: bool
@@ -88,9 +99,17 @@ class Verification:
     base_bound_violation: float
     grid_points: int
     message: str
+    joint_limits: list[LimitViolation] = field(default_factory=list)
+
+    @property
+    def limits_respected(self) -> bool:
+        """Whether the motion stays within every joint position and speed limit."""
+        return not self.joint_limits
 
     def to_dict(self) -> dict:
         return {
+            "limits_respected": self.limits_respected,
+            "joint_limits": [v.to_dict() for v in self.joint_limits],
             "passed": bool(self.passed),
             "final_error": float(self.final_error),
             "final_state": self.final_state.tolist(),
@@ -307,6 +326,18 @@ def _measure(
     return _Measured(final_error, viol, sim_viol, base_viol)
 
 
+def _limits_along(task: Task, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> list:
+    """The worst joint-limit excursions of the motion (q, v) (m, N) at ``t`` (N,) [s]."""
+    return limit_violations(limit_settings(task).limits, t, q, v)
+
+
+def _limits_note(found: list[LimitViolation]) -> str:
+    """The message's clause on the joint limits."""
+    if not found:
+        return "; joint limits respected"
+    return "; joint limits left: " + ", ".join(v.describe() for v in found)
+
+
 def _failed(m: int, grid_points: int, message: str) -> tuple:
     """The fields of a :class:`Verification` whose forward integration failed."""
     return (False, np.inf, np.full(2 * m, np.nan), np.inf, np.inf, np.inf, grid_points, message)
@@ -338,8 +369,10 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
     replay = _replay(rhs, np.array([0.0, tf]), problem.x0, VERIFY_RTOL, VERIFY_ATOL, nodes)
     if not isinstance(replay, _Replay):
         return Verification(*_failed(m, grid_points, f"forward integration failed: {replay[1]}"))
-    own_v = result.raw.sol(nodes)[m : 2 * m]
+    own = result.raw.sol(nodes)
+    own_v = own[m : 2 * m]
     got = _measure(task, problem, replay, nodes, u_nodes, own_v)
+    limits = _limits_along(task, nodes, own[:m], own_v)
     final_error, viol, sim_viol = (
         got.final_error,
         got.bound_violation,
@@ -354,6 +387,7 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         f"final error {final_error:.2e} (≤ {FINAL_ERROR_TOLERANCE:g}), "
         f"bound violation {viol:.2e} (≤ {BOUND_TOLERANCE:g}) on the solution, "
         f"{sim_viol:.2e} (≤ {SIMULATED_BOUND_TOLERANCE:g}) on the simulated motion"
+        + _limits_note(limits)
     )
     return Verification(
         passed,
@@ -364,6 +398,7 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         got.base_bound_violation,
         nodes.size,
         msg,
+        limits,
     )
 
 
@@ -447,10 +482,16 @@ def verify_direct(
     if not isinstance(replay, _Replay):
         t_k, why = replay
         message = f"forward integration failed at t = {t_k:.4g} s: {why}"
-        return DirectVerification(*_failed(m, grid_points, message), np.inf, np.inf)
+        return DirectVerification(
+            *_failed(m, grid_points, message),
+            point_bound_violation=np.inf,
+            point_base_bound_violation=np.inf,
+        )
     u = result.torque(grid)
-    own_v = result.state(grid)[m:]
+    own = result.state(grid)
+    own_v = own[m:]
     got = _measure(task, problem, replay, grid, u, own_v)
+    limits = _limits_along(task, grid, own[:m], own_v)
     final_error, viol, sim_viol = (
         got.final_error,
         got.bound_violation,
@@ -471,7 +512,7 @@ def verify_direct(
         f"final error {final_error:.2e} (≤ {final_tolerance:g}); bound violation at the "
         f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
         f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
-        f"on the simulated motion, {base_viol:.2e} for the base drive"
+        f"on the simulated motion, {base_viol:.2e} for the base drive" + _limits_note(limits)
     )
     return DirectVerification(
         passed,
@@ -482,6 +523,7 @@ def verify_direct(
         base_viol,
         grid.size,
         msg,
-        point_viol,
-        point_base,
+        limits,
+        point_bound_violation=point_viol,
+        point_base_bound_violation=point_base,
     )

@@ -141,6 +141,34 @@ def _verification_row(ver: Any) -> tuple[str, str]:
     return ("verification", ("passed" if ver.passed else "FAILED") + f": {ver.message}")
 
 
+def _by_source(sources: dict) -> str:
+    """``urdf (all 6)`` or ``urdf: a, b; task: c``: joints grouped by where a bound came from."""
+    groups: dict[str, list[str]] = {}
+    for joint, src in sources.items():
+        groups.setdefault(str(src), []).append(str(joint))
+    if len(groups) == 1:
+        ((src, joints),) = groups.items()
+        return f"{src} (all {len(joints)})"
+    return "; ".join(f"{src}: {', '.join(joints)}" for src, joints in groups.items())
+
+
+def bounds_row(described: dict) -> tuple[str, str] | None:
+    """Where the task's bounds came from (URDF or task file), from its description."""
+    parts = []
+    if described.get("actuator_sources"):
+        parts.append("torque lines " + _by_source(described["actuator_sources"]))
+    if described.get("base_actuator_sources"):
+        parts.append("base drive " + _by_source(described["base_actuator_sources"]))
+    limits = described.get("limits") or {}
+    joints = limits.get("joints") or {}
+    if joints:
+        for key, what in (("position_source", "ranges"), ("velocity_source", "speed limits")):
+            parts.append(f"{what} " + _by_source({j: d.get(key) for j, d in joints.items()}))
+        how = "a penalty" if limits.get("indirect") == "penalty" else "checked"
+        parts.append(f"limits in the indirect method: {how}")
+    return ("bounds", ", ".join(parts)) if parts else None
+
+
 def summary_table(summary: Summary) -> str:
     """The headline of a run as two aligned columns (what, value)."""
     task = summary.task
@@ -149,6 +177,9 @@ def summary_table(summary: Summary) -> str:
         ("run", f"{summary.kind}: {summary.status}"),
         ("message", summary.message),
     ]
+    bounds = bounds_row(task.described)
+    if bounds is not None:
+        rows.append(bounds)
     if summary.payload is not None:
         rows.append(("payload", f"{cell(summary.payload)} kg"))
     if summary.final_time is not None:

@@ -42,6 +42,7 @@ import numpy as np
 from maxload._checks import diagonal_matrix_required
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
+from maxload.indirect.limits import LimitPenalty, task_penalty
 from maxload.model.actuators import DCMotorBounds
 
 if TYPE_CHECKING:
@@ -112,6 +113,9 @@ class PMPProblem:
         None for the exact clip of Eq. 32; a positive number for a smooth
         saturation (softplus of width ``1/sharpness`` in torque units) used
         for continuation.
+    limit_penalty
+        A joint-limit penalty P(q, v) added to L (:mod:`maxload.indirect.limits`);
+        its gradient enters the costate equations.  None: none.
     """
 
     def __init__(
@@ -126,6 +130,7 @@ class PMPProblem:
         final_time: float,
         bound_sensitivity: bool = True,
         sharpness: float | None = None,
+        limit_penalty: LimitPenalty | None = None,
     ) -> None:
         m = dynamics.m
         self.dynamics = dynamics
@@ -153,6 +158,7 @@ class PMPProblem:
         self.final_time = float(final_time)
         self.bound_sensitivity = bound_sensitivity
         self.sharpness = sharpness
+        self.limit_penalty = limit_penalty
         #: evaluation counters, shared with the copies made by :meth:`with_options`
         self.counters = {"rhs": 0, "jac": 0, "rhs_nodes": 0}
         # the last two right-hand-side evaluations (solve_bvp evaluates f at the nodes and
@@ -220,6 +226,10 @@ class PMPProblem:
             g = self._R @ law.u + np.einsum("kji,jk->ik", ev.Z, p2)
             dudv = self._dudv(law)
             dp2 = dp2 - dudv * g
+        if self.limit_penalty is not None:  # −∂P/∂x of the joint-limit penalty in L
+            gq, gv = self.limit_penalty.gradient(q, v)
+            dp1 = dp1 - gq / self.scale
+            dp2 = dp2 - gv / self.scale
         return np.concatenate([v, ev.a, dp1, dp2])
 
     def _dudv(self, law: ControlLaw) -> np.ndarray:
@@ -331,6 +341,7 @@ class PMPProblem:
             final_time=self.final_time,
             bound_sensitivity=self.bound_sensitivity,
             sharpness=self.sharpness,
+            limit_penalty=self.limit_penalty,
         )
         args.update(changes)
         other = PMPProblem(**args)
@@ -363,8 +374,9 @@ def build_problem(
     bounds
         Apply the arm's DC-motor bounds (False: the unconstrained problem).
     **options
-        ``bound_sensitivity`` (default: the task's ``[solver]`` setting) and
-        ``sharpness`` of :class:`PMPProblem`.
+        ``bound_sensitivity`` (default: the task's ``[solver]`` setting),
+        ``sharpness`` and ``limit_penalty`` (default: the task's ``[limits]``,
+        :func:`~maxload.indirect.limits.task_penalty`) of :class:`PMPProblem`.
     """
     motion = task.base_motion
     tf = task.final_time if final_time is None else float(final_time)
@@ -384,6 +396,7 @@ def build_problem(
         task.xf,
         tf,
         bound_sensitivity=options.pop("bound_sensitivity", task.solver.bound_sensitivity),
+        limit_penalty=options.pop("limit_penalty", task_penalty(task)),
         **options,
     )
 
