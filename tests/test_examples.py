@@ -58,3 +58,20 @@ def test_robust_vs_plain_on_the_single_link(tmp_path: Path) -> None:
     ]
     # every search verified, and the direct limit (closed form 1.2582 kg) in each row
     assert all(r.rstrip(" |").endswith("yes") and "1.25" in r for r in rows)
+
+
+def test_gallery_on_one_cheap_task(tmp_path: Path) -> None:
+    """The gallery's steps on the single link, coarse: figures, playback, honest captions."""
+    out, work = tmp_path / "gallery", tmp_path / "work"
+    run_example(
+        "gallery.py",
+        *("--tasks", "single-link", "--nodes", "20", "--out", str(out), "--work", str(work)),
+    )
+    for stem in ("single-link-path.png", "single-link-torques.png"):
+        data = (out / stem).read_bytes()
+        assert data.startswith(b"\x89PNG") and len(data) <= 150_000
+    assert (out / "single-link.html").read_text(encoding="utf-8").startswith("<!DOCTYPE html>")
+    captions = (out / "captions.md").read_text(encoding="utf-8")
+    assert "### `single-link`" in captions and "m_p = 1.2" in captions
+    assert "not certified" in captions and "open-loop replay:" in captions
+    assert (work / "single-link" / "robot.urdf").is_file()

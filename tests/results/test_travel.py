@@ -138,3 +138,15 @@ def test_mounted_ur5_with_package_meshes_travels(tmp_path, capsys):
     check_travelled(moved, capsys)
     page = (moved / "playback.html").read_text()
     assert page.count("maxload") > 0 and (moved / "playback.html").stat().st_size > 100_000
+
+
+def test_html_plays_a_direct_result(tmp_path, capsys):
+    """``maxload html`` draws any saved solution: a direct one too (verify needs a TPBVP)."""
+    out = tmp_path / "direct"
+    main(["solve", "single-link", "--method", "direct", "--nodes", "20", "--out", str(out)])
+    assert load_result(out).kind == "direct" and load_result(out).has_trajectory
+    page = tmp_path / "direct.html"
+    capsys.readouterr()
+    assert main(["html", str(out), "-o", str(page)]) == 0
+    assert page.read_text(encoding="utf-8").startswith("<!DOCTYPE html>")
+    assert main(["verify", str(out)]) == 2  # a direct result has no TPBVP mesh

@@ -103,10 +103,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _saved_solution(path: str) -> tuple[SavedResult, Any, Any]:
-    """A result directory, its stored task and its saved TPBVP solution."""
+    """A result directory, its stored task and its saved solution (TPBVP or direct)."""
     saved = load_result(path)
-    saved.require_tpbvp()
-    return saved, saved.task(), saved.trajectory()
+    saved.require_trajectory()
+    return saved, saved.task(), saved.solution()
 
 
 def cmd_play(args: argparse.Namespace) -> int:

@@ -1,0 +1,139 @@
+"""The real-robot gallery: a figure and a playback page for each real-robot task.
+
+For each task (default: ``ur5-track-gravity``, ``panda-planar-gravity``,
+``tiago-planar-gravity``) this runs ``maxload solve TASK --method direct`` into a
+result directory under ``--work``: the direct method's maximum payload (one
+collocation NLP, IPOPT) and its open-loop replay.  The indirect search is not
+used: on these robots it takes tens of minutes per task and does not yet reach
+the direct limit (see the README), so every answer here is the NLP's alone —
+not confirmed by the TPBVP, hence not certified.  Then, from the saved result
+(what ``maxload plot`` and ``maxload html`` read back):
+
+* ``OUT/TASK-path.png`` and ``OUT/TASK-torques.png``: the path of the base and
+  the tool with the robot drawn at five instants, and each arm torque between
+  its DC-motor bounds (PNG at :data:`GALLERY_DPI` dpi, each meant to stay under
+  :data:`MAX_PNG_BYTES`);
+* ``OUT/TASK.html`` (unless ``--no-html``): the self-contained meshcat playback
+  (``maxload html``), which embeds the robot's meshes: several MB per robot;
+* ``OUT/captions.md``: per task the payload, what was checked and what was not,
+  and the size of each file, measured on this run.
+
+Usage::
+
+    python examples/gallery.py [--tasks TASK ...] [--nodes N] [--out docs/gallery]
+                               [--work out/gallery] [--no-html]
+
+Headless.  ``--tasks single-link --nodes 20`` runs in seconds (the smoke test).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+from pathlib import Path
+
+from maxload.cli.main import main as maxload_main
+from maxload.results import load_result
+from maxload.show import plots
+
+DEFAULT_TASKS = ("ur5-track-gravity", "panda-planar-gravity", "tiago-planar-gravity")
+#: Nodes of the direct method (the README's numbers are at 60).
+DEFAULT_NODES = 60
+#: Resolution of the gallery's PNG files [dots per inch].
+GALLERY_DPI = 90
+#: Largest PNG meant for the repository [bytes].
+MAX_PNG_BYTES = 150_000
+
+log = logging.getLogger("gallery")
+
+
+def solve(task: str, nodes: int, work: Path) -> Path:
+    """``maxload solve TASK --method direct --nodes N --out WORK/TASK``; the result directory."""
+    out = work / task
+    argv = ["solve", task, "--method", "direct", "--nodes", str(nodes), "--out", str(out)]
+    code = maxload_main([*argv, "--no-plot", "--force"])
+    if code not in (0, 1):  # 1: solved but not verified, which the caption says
+        raise SystemExit(f"maxload solve {task} failed with exit code {code}")
+    return out
+
+
+def figures(result: Path, out: Path) -> list[Path]:
+    """The path and torque figures of a saved result, as small PNGs in ``out``."""
+    saved = load_result(result)
+    traj, task = saved.solution(), saved.task()
+    written = []
+    for stem, make in (("path", plots.path_figure), ("torques", plots.torques_figure)):
+        path = out / f"{saved.task_name}-{stem}.png"
+        make(traj, task).savefig(path, format="png", dpi=GALLERY_DPI)
+        written.append(path)
+        if path.stat().st_size > MAX_PNG_BYTES:
+            log.warning("%s: %d bytes, above %d", path, path.stat().st_size, MAX_PNG_BYTES)
+    return written
+
+
+def playback(result: Path, out: Path) -> Path:
+    """``maxload html RESULT -o OUT/TASK.html``."""
+    page = out / f"{load_result(result).task_name}.html"
+    if maxload_main(["html", str(result), "-o", str(page)]) != 0:
+        raise SystemExit(f"maxload html {result} failed")
+    return page
+
+
+def caption(result: Path, files: list[Path], seconds: float) -> str:
+    """What the gallery says of one task: payload, what was checked, what was not."""
+    saved = load_result(result)
+    rec = saved.record
+    ver = rec.verification
+    lines = [f"### `{saved.task_name}`", ""]
+    if rec.payload is None:
+        lines.append(f"- direct method ({rec.nodes} nodes): no payload ({rec.message})")
+    else:
+        lines.append(
+            f"- direct method ({rec.method}, {rec.nodes} nodes): m_p = {rec.payload:.2f} kg "
+            f"in t_f = {rec.final_time:g} s (IPOPT, {seconds:.0f} s wall)"
+        )
+    if ver is not None:
+        verdict = "passed" if ver.passed else "FAILED"
+        lines.append(f"- open-loop replay: {verdict} (final error {ver.final_error:.3g})")
+        left = ver.extra.get("joint_limits") or []
+        if left:
+            worst = ", ".join(f"{v['joint']} {v['quantity']} by {v['amount']:.3g}" for v in left)
+            lines.append(f"- joint limits left: {worst}")
+        elif "joint_limits" in ver.extra:
+            lines.append("- joint limits: respected along the motion")
+    lines.append(
+        "- certificate: none (the NLP's answer alone; no TPBVP confirms it, so it is not certified)"
+    )
+    sizes = ", ".join(f"`{f.name}` {f.stat().st_size / 1e3:.0f} kB" for f in files)
+    lines += [f"- files: {sizes}", ""]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tasks", nargs="+", default=list(DEFAULT_TASKS), metavar="TASK")
+    parser.add_argument("--nodes", type=int, default=DEFAULT_NODES)
+    parser.add_argument("--out", type=Path, default=Path("docs/gallery"))
+    parser.add_argument("--work", type=Path, default=Path("out/gallery"))
+    parser.add_argument("--no-html", dest="html", action="store_false")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    args.out.mkdir(parents=True, exist_ok=True)
+    args.work.mkdir(parents=True, exist_ok=True)
+    parts = ["# Gallery captions (written by examples/gallery.py)", ""]
+    for task in args.tasks:
+        t0 = time.perf_counter()
+        result = solve(task, args.nodes, args.work)
+        seconds = time.perf_counter() - t0
+        files = figures(result, args.out)
+        if args.html:
+            files.append(playback(result, args.out))
+        parts.append(caption(result, files, seconds))
+        log.info("%s: %s", task, ", ".join(str(f) for f in files))
+    (args.out / "captions.md").write_text("\n".join(parts), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
