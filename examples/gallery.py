@@ -11,8 +11,8 @@ not confirmed by the TPBVP, hence not certified.  Then, from the saved result
 
 * ``OUT/TASK-path.png`` and ``OUT/TASK-torques.png``: the path of the base and
   the tool with the robot drawn at five instants, and each arm torque between
-  its DC-motor bounds (PNG at :data:`GALLERY_DPI` dpi, each meant to stay under
-  :data:`MAX_PNG_BYTES`);
+  its DC-motor bounds (PNG at :data:`GALLERY_DPI` dpi in a palette of
+  :data:`PNG_COLORS` colours, so each stays under :data:`MAX_PNG_BYTES`);
 * ``OUT/TASK.html`` (unless ``--no-html``): the self-contained meshcat playback
   (``maxload html``), which embeds the robot's meshes: several MB per robot;
 * ``OUT/captions.md``: per task the payload, what was checked and what was not,
@@ -29,9 +29,12 @@ Headless.  ``--tasks single-link --nodes 20`` runs in seconds (the smoke test).
 from __future__ import annotations
 
 import argparse
+import io
 import logging
 import time
 from pathlib import Path
+
+from PIL import Image
 
 from maxload.cli.main import main as maxload_main
 from maxload.results import load_result
@@ -42,6 +45,8 @@ DEFAULT_TASKS = ("ur5-track-gravity", "panda-planar-gravity", "tiago-planar-grav
 DEFAULT_NODES = 60
 #: Resolution of the gallery's PNG files [dots per inch].
 GALLERY_DPI = 90
+#: Colours of the gallery's PNG palette (matplotlib's line colours and their antialiasing).
+PNG_COLORS = 128
 #: Largest PNG meant for the repository [bytes].
 MAX_PNG_BYTES = 150_000
 
@@ -65,7 +70,10 @@ def figures(result: Path, out: Path) -> list[Path]:
     written = []
     for stem, make in (("path", plots.path_figure), ("torques", plots.torques_figure)):
         path = out / f"{saved.task_name}-{stem}.png"
-        make(traj, task).savefig(path, format="png", dpi=GALLERY_DPI)
+        buffer = io.BytesIO()
+        make(traj, task).savefig(buffer, format="png", dpi=GALLERY_DPI)
+        image = Image.open(buffer).convert("RGB")
+        image.quantize(colors=PNG_COLORS).save(path, format="png", optimize=True)
         written.append(path)
         if path.stat().st_size > MAX_PNG_BYTES:
             log.warning("%s: %d bytes, above %d", path, path.stat().st_size, MAX_PNG_BYTES)
@@ -78,6 +86,14 @@ def playback(result: Path, out: Path) -> Path:
     if maxload_main(["html", str(result), "-o", str(page)]) != 0:
         raise SystemExit(f"maxload html {result} failed")
     return page
+
+
+def unit(robot, violation: dict) -> str:
+    """The unit of a joint-limit excursion: rad or m, rad/s or m/s."""
+    model = robot.model
+    prismatic = "P" in model.joints[model.getJointId(violation["joint"])].shortname()
+    base = "m" if prismatic else "rad"
+    return base if violation["quantity"] == "position" else f"{base}/s"
 
 
 def caption(result: Path, files: list[Path], seconds: float) -> str:
@@ -98,8 +114,11 @@ def caption(result: Path, files: list[Path], seconds: float) -> str:
         lines.append(f"- open-loop replay: {verdict} (final error {ver.final_error:.3g})")
         left = ver.extra.get("joint_limits") or []
         if left:
-            worst = ", ".join(f"{v['joint']} {v['quantity']} by {v['amount']:.3g}" for v in left)
-            lines.append(f"- joint limits left: {worst}")
+            robot = saved.task().robot
+            worst = ", ".join(
+                f"{v['joint']} {v['quantity']} by {v['amount']:.3g} {unit(robot, v)}" for v in left
+            )
+            lines.append(f"- joint limits left (worst excursion per joint): {worst}")
         elif "joint_limits" in ver.extra:
             lines.append("- joint limits: respected along the motion")
     lines.append(

@@ -113,7 +113,7 @@ def test_without_the_copy_the_document_is_loaded(tmp_path):
 
 @pytest.mark.skipif(
     os.environ.get(SLOW_ENV) != "1",
-    reason=f"a 6-joint TPBVP (about a minute): set {SLOW_ENV}=1 to run it",
+    reason=f"a 6-joint TPBVP (minutes: 3 on a loaded machine): set {SLOW_ENV}=1 to run it",
 )
 def test_mounted_ur5_with_package_meshes_travels(tmp_path, capsys):
     from example_robot_data import robots_loader
@@ -124,7 +124,7 @@ def test_mounted_ur5_with_package_meshes_travels(tmp_path, capsys):
     task = user_task(
         tmp_path / "src",
         "ur5-track-gravity",
-        f'[robot]\nmount = "{urdf.name}"\nbase = "track"\n',
+        f'[robot]\nmount = "{urdf.name}"\nbase = "track"\npayload_frame = "tool0"\n',
         urdf,
         '[robot]\nmount = "ur5"                 # put on maxload\'s track; payload frame tool0\n'
         'base = "track"\n',
