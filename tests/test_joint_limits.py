@@ -176,3 +176,18 @@ def test_penalty_gradient_and_hessian_match_finite_differences():
     assert inside[0] == 0.0
     on = pen.cost(np.array([[1.0], [0.0], [50.0]]), np.zeros((m, 1)))
     assert on[0] == pytest.approx(0.7)
+
+
+def test_the_summary_says_where_each_bound_came_from():
+    from maxload.cli.render import bounds_row
+
+    task = load_task("ur5-track-gravity")
+    text = dict([bounds_row(task.describe())])["bounds"]
+    assert "torque lines urdf (all 6)" in text and "ranges urdf (all 6)" in text
+    assert "limits in the indirect method: checked" in text
+    tight = single_link('[limits]\nindirect = "penalty"\nvelocity = { joint1 = 3.0 }\n')
+    text = dict([bounds_row(tight.describe())])["bounds"]
+    assert "speed limits task (all 1)" in text and "a penalty" in text
+    described = load_task("puma-track").describe()
+    assert described["base_actuator_sources"] == {"track": "task"}
+    assert "base drive task (all 1)" in dict([bounds_row(described)])["bounds"]
