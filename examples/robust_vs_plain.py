@@ -1,8 +1,8 @@
 """Plain Fig. 1 search against the robust, certified search, as a Markdown table.
 
 For each task: the plain rule (the first solver failure counts,
-``max_payload(task, robust=False)``), the robust search with certification
-(``max_payload(task, certify=True)``: retries before a failure counts, proofs of
+``max_payload(task, robust=False)``), the robust search from m_p,min with certification
+(``max_payload(task, certify=True, bracketing="fig1")``: retries before a failure counts, proofs of
 infeasibility, the direct method's limit, a resumed search when that limit is
 more than 2 % above), and the same with direct bracketing
 (``bracketing="direct"``: the first probe on Fig. 1's final grid just below the
@@ -36,7 +36,8 @@ DEFAULT_TASKS = ("wheeled-3link-strong", "wheeled-2link", "puma-track")
 #: The searches compared: label, max_payload keyword arguments.
 SEARCHES = (
     ("plain Fig. 1", {"robust": False, "certify": False}),
-    ("robust, certified", {"certify": True}),
+    # Fig. 1 from m_p,min pinned: the default bracketing of a certified search is "direct"
+    ("robust, certified", {"certify": True, "bracketing": "fig1"}),
     ("robust, direct bracketing, certified", {"certify": True, "bracketing": "direct"}),
 )
 

@@ -28,7 +28,7 @@ DIRECT_NODES_MAX = MAX_NODES  # the direct method's own cap [1]
 #: Collocation schemes of the direct method (maxload.direct.nlp.METHODS).
 DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 #: Bracketing rules of the searches.
-BRACKETINGS = ("fig1", "direct")
+BRACKETINGS = ("auto", "fig1", "direct")
 #: Most final times one ``sweep`` solves.
 FINAL_TIMES_MAX = 1000
 
@@ -187,10 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
     search_rule.add_argument(
         "--bracketing",
         choices=BRACKETINGS,
-        default="fig1",
-        help="fig1: the paper's search from m_p,min (default); direct: the direct method's "
+        default="auto",
+        help="auto (default): direct for the robust, certified search, fig1 with --plain or "
+        "--no-certify; fig1: the paper's search from m_p,min; direct: the direct method's "
         "maximum first, then Fig. 1's grid point just below it (2 probes when the methods "
-        "agree)",
+        "agree), then lower grid points in doubling steps",
     )
     search_rule.add_argument(
         "--no-certify",

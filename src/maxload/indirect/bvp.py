@@ -18,11 +18,10 @@ Warm starts: pass a previous :class:`TPBVPResult` (or a ``(t, y)`` pair) as
 a guess the solver starts from a rest-to-rest quintic between the boundary
 states with zero costates (the paper's ψ(0) = 0).  When that first attempt
 fails (and ``continuation`` is on), the cold-start ladder of
-:mod:`maxload.indirect.cold` runs (staged tolerances, the min-cost direct guess,
+:mod:`maxload.indirect.cold` runs (the min-cost direct guess, staged tolerances,
 gravity and payload homotopies, the smoothed saturation), and when that fails too a
-continuation: the problem is solved first with a larger control weight R
-(smoother, less saturated), and R is lowered towards the task's value, each stage
-warm-started from the last.
+continuation: the control weight R raised (smoother, less saturated), then lowered to
+the task's value, each stage from the last.  Stiff problems: :func:`~.mesh.grade_guess`.
 """
 
 from __future__ import annotations
@@ -53,6 +52,7 @@ from maxload.indirect.mesh import (  # noqa: F401  (re-exported from their old h
     _run,
     coarsen_guess,
     diverging,
+    grade_guess,
     refine_guess,
     rescale_guess,
 )
@@ -396,7 +396,7 @@ def solve_problem(
     cold = guess is None
     if cold:
         guess = initial_guess(problem)
-    t, y = guess
+    t, y = grade_guess(problem, guess)  # a stiff problem's layers resolved (mesh.py)
     if strategy == "R continuation":
         return r_continuation(t, y), attempts
     if strategy == "fine mesh":
@@ -493,6 +493,8 @@ def solve_tpbvp(
             g = coarsen_guess(guess.raw, task.solver.warm_nodes)
         if not same_time(g[0][-1], problem.final_time):
             g = rescale_guess(g, problem.final_time)
+        else:  # a stiff problem's layers from the solution's own interpolant
+            g = grade_guess(problem, g, sol=guess.raw.sol)
     elif hasattr(guess, "tpbvp_guess"):
         g = guess.tpbvp_guess(problem)
     elif guess is not None:

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from maxload.indirect.mesh import coarsen_guess
+from maxload.indirect.mesh import coarsen_guess, grade_guess
 from maxload.indirect.pmp import PMPProblem, build_problem
 
 if TYPE_CHECKING:
@@ -115,7 +115,7 @@ def _min_cost(ctx: _Ladder) -> tuple[Any, bool]:
     )
     if guess is None:
         return None, False
-    t, y = guess.tpbvp_guess(ctx.problem)
+    t, y = grade_guess(ctx.problem, guess.tpbvp_guess(ctx.problem))
     return ctx.solve(ctx.problem, t, y, "min-cost direct", "from the NLP")
 
 
@@ -133,7 +133,7 @@ def _homotopy(ctx: _Ladder, name: str, problems: list[tuple[PMPProblem, str]]) -
         res, ok = ctx.solve(prob, t, y, name, stage)
         if not ok:
             return (res, ok) if prob is ctx.problem else (None, False)
-        t, y = coarsen_guess(res, ctx.task.solver.warm_nodes)
+        t, y = grade_guess(ctx.problem, coarsen_guess(res, ctx.task.solver.warm_nodes), res.sol)
     return res, ok
 
 

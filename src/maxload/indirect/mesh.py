@@ -5,8 +5,24 @@ mesh itself by solve_bvp's own rule, so a run can stop early when it diverges
 (status 6) or runs out of time (status 5), and can split the last few bad
 intervals more finely than solve_bvp would (the end game).  The helpers below
 build the meshes of warm starts: :func:`coarsen_guess` (a previous solution on
-fewer nodes), :func:`rescale_guess` (another final time) and
-:func:`refine_guess` (a finer mesh for the ``"fine mesh"`` strategy).
+fewer nodes), :func:`rescale_guess` (another final time),
+:func:`refine_guess` (a finer mesh for the ``"fine mesh"`` strategy) and
+:func:`grade_guess` (boundary layers of a stiff problem resolved from the start).
+
+Stiff problems
+--------------
+The state–costate system of Eq. 25–31 has modes as fast as λ ≈ √(W₂/R)·Z: a joint
+of small inertia (a wrist) under a velocity weight W₂ and a torque weight R has
+boundary layers of width 1/λ at t = 0 and t = t_f, where its velocity leaves and
+reaches rest.  On the bundled real arms λ·t_f is 3.7·10³ (UR5), 8.7·10³ (TIAGo) and
+10⁴ (Panda) against 100–200 on the paper's cases.  A guess on a uniform mesh (a
+direct solution on 60–100 nodes, the 21-node quintic) has its first interval a
+hundred layer widths long; solve_bvp's residuals are then above 100 tol nearly
+everywhere, it splits every interval in three (UR5 at 14.9 kg: 60 → 178 → 532
+nodes) and reaches the node limit or a 500-node mesh after eight mesh iterations.
+:func:`grade_guess` merges a mesh graded geometrically into both ends (first
+interval :data:`LAYER_INTERVAL`/λ) and a uniform one into the guess's: UR5 at 14.9 kg
+from the min-cost direct guess, 16.7 s and 523 nodes → 6.6 s and 308 nodes.
 """
 
 from __future__ import annotations
@@ -43,6 +59,17 @@ SOLVE_TIME_LIMIT = 60.0
 DIVERGENCE_RESIDUAL = 1000.0
 #: ... and has grown by this factor over one mesh refinement [1] (:func:`diverging`).
 DIVERGENCE_GROWTH = 10.0
+#: A problem is stiff when its fastest mode λ (largest real part of an eigenvalue of the
+#: state–costate Jacobian at the guess) times t_f exceeds this [1] (module doc) ...
+STIFF_PRODUCT = 1000.0
+#: ... the first and last intervals of a graded mesh are this fraction of 1/λ [1] ...
+LAYER_INTERVAL = 0.2
+#: ... and the intervals grow geometrically by this factor into the interior [1] ...
+LAYER_GROWTH = 1.3
+#: ... up to the spacing of a uniform mesh of this many nodes, merged in [nodes].
+STIFF_INTERIOR_NODES = 101
+#: Guess nodes at which λ is estimated (uniform over the guess) [nodes].
+STIFFNESS_SAMPLES = 5
 #: End-game refinement: when no interval is worse than 100 tol and at most
 #: :data:`TAIL_INTERVALS` are above tol, each of those is split in this many parts [1]
 #: instead of solve_bvp's 2 (module doc) ...
@@ -261,18 +288,117 @@ def refine_guess(
     return fine, np.vstack([np.interp(fine, t, row) for row in y])
 
 
+def fastest_mode(problem: PMPProblem, t: np.ndarray, y: np.ndarray) -> float:
+    """λ: the largest real part of an eigenvalue of ∂f/∂y at a few nodes of a guess [1/s].
+
+    :data:`STIFFNESS_SAMPLES` nodes spread over the guess; the problem's evaluation
+    counters are left as they were (this is no solve).
+
+    Parameters
+    ----------
+    problem
+    t : (N,) [s], y : (4m, N)
+        The guess, in solver scaling.
+    """
+    idx = np.unique(np.linspace(0, t.size - 1, min(STIFFNESS_SAMPLES, t.size)).astype(int))
+    jac_calls = problem.counters["jac"]
+    J = problem.jac(t[idx], y[:, idx])
+    problem.counters["jac"] = jac_calls
+    lam = max(float(np.max(np.linalg.eigvals(J[:, :, k]).real)) for k in range(idx.size))
+    return max(lam, 0.0)
+
+
+def layered_mesh(t: np.ndarray, lam: float) -> np.ndarray:
+    """The mesh ``t`` [s] with boundary layers of a mode of rate ``lam`` [1/s] resolved.
+
+    Merges a uniform mesh of :data:`STIFF_INTERIOR_NODES` nodes and, at both ends,
+    nodes whose spacing starts at :data:`LAYER_INTERVAL`/λ and grows by
+    :data:`LAYER_GROWTH` up to the uniform spacing; nodes closer than
+    :data:`MIN_INTERVAL` of the span to a neighbour are dropped.
+    """
+    t0, tf = float(t[0]), float(t[-1])
+    span = tf - t0
+    h_uniform = span / (STIFF_INTERIOR_NODES - 1)
+    h = LAYER_INTERVAL / lam
+    offsets = [0.0]
+    while h < h_uniform and offsets[-1] + h < 0.5 * span:
+        offsets.append(offsets[-1] + h)
+        h *= LAYER_GROWTH
+    layer = np.array(offsets[1:])
+    fine = np.concatenate([t, np.linspace(t0, tf, STIFF_INTERIOR_NODES), t0 + layer, tf - layer])
+    fine = np.unique(fine)
+    keep = np.diff(fine, prepend=-np.inf) > MIN_INTERVAL * span
+    fine = fine[keep]
+    if fine[-1] != tf:  # the end node itself dropped as too close to its neighbour
+        fine[-1] = tf
+    return fine
+
+
+def grade_guess(
+    problem: PMPProblem, guess: tuple[np.ndarray, np.ndarray], sol=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A stiff problem's guess on a mesh that resolves its boundary layers (module doc).
+
+    Unchanged (the same objects) when the problem is not stiff (λ·t_f ≤
+    :data:`STIFF_PRODUCT`, :func:`fastest_mode`) or the guess's mesh is already graded
+    (its first and last intervals no longer than the layer's first one).
+
+    Parameters
+    ----------
+    problem
+    guess
+        ``(t, y)`` in solver scaling.
+    sol
+        ``sol(t) -> y``, the interpolant the guess came from (a previous solution's
+        cubic); None: ``y`` is interpolated linearly.
+    """
+    t, y = guess
+    t = np.asarray(t, dtype=float)
+    lam = fastest_mode(problem, t, y)
+    if lam * (t[-1] - t[0]) <= STIFF_PRODUCT:
+        return guess
+    h_layer = LAYER_INTERVAL / lam
+    if t[1] - t[0] <= h_layer * (1.0 + 1e-9) and t[-1] - t[-2] <= h_layer * (1.0 + 1e-9):
+        return guess
+    fine = layered_mesh(t, lam)
+    if sol is not None:
+        yy = np.asarray(sol(fine), dtype=float)
+    else:
+        yy = np.vstack([np.interp(fine, t, row) for row in y])
+    # keep the guess's values at its own nodes (its boundary states exact)
+    at = np.searchsorted(fine, t)
+    ok = (at < fine.size) & (fine[np.minimum(at, fine.size - 1)] == t)
+    yy[:, at[ok]] = y[:, ok]
+    log.debug(
+        "stiff problem (lambda %.3g 1/s, lambda t_f %.3g): guess mesh %d -> %d nodes",
+        lam,
+        lam * (t[-1] - t[0]),
+        t.size,
+        fine.size,
+    )
+    return fine, yy
+
+
 __all__ = [
     "BC_TOLERANCE",
     "DIVERGENCE_GROWTH",
     "DIVERGENCE_RESIDUAL",
     "FINE_MESH_NODES",
     "FINE_MESH_SPLIT",
+    "LAYER_GROWTH",
+    "LAYER_INTERVAL",
     "MIN_INTERVAL",
     "SOLVE_TIME_LIMIT",
+    "STIFFNESS_SAMPLES",
+    "STIFF_INTERIOR_NODES",
+    "STIFF_PRODUCT",
     "TAIL_INTERVALS",
     "TAIL_SPLIT",
     "coarsen_guess",
     "diverging",
+    "fastest_mode",
+    "grade_guess",
+    "layered_mesh",
     "refine_guess",
     "rescale_guess",
 ]

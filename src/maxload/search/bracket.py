@@ -39,6 +39,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
+from maxload.errors import InvalidValueError
 from maxload.search.outcomes import INFEASIBLE, UNPROVEN, Probe
 
 #: Decimals trial values are rounded to, so that the grid m_p,min + k Δ/2^j is exact.
@@ -47,6 +48,8 @@ GRID_DECIMALS = 10
 VALUE_MATCH = 1e-12
 #: Jumps after a confirmation overturned a failure, in units of the accuracy e [1].
 RESTART_JUMPS = 2.0
+#: Bracketing rules of :func:`maxload.search.payload.max_payload` (:func:`resolve_bracketing`).
+BRACKETINGS = ("auto", "fig1", "direct")
 
 #: What an oracle returns: the probe, and the solution and verification to keep
 #: when it is the best so far (either may be None).
@@ -71,6 +74,34 @@ def grid_step(jump: float, accuracy: float) -> float:
     while h / 2.0 >= accuracy:
         h /= 2.0
     return h
+
+
+def resolve_bracketing(bracketing: str, robust: bool, certify: bool) -> str:
+    """The bracketing rule a search runs: ``"auto"`` resolved, the others as given.
+
+    ``"auto"`` (the default of :func:`~maxload.search.payload.max_payload` and ``maxload solve``) is
+    ``"direct"`` for the robust, certified search: certification solves the direct
+    NLP anyway, and starting from its limit reaches a limit far above m_p,min in
+    a few probes (Case 1: 2 probes instead of 12).  It stays ``"fig1"`` from m_p,min
+
+    * for the plain rule (``robust=False``, ``--plain``): the paper's Fig. 1 exactly;
+    * for the uncertified robust search (``certify=False``, ``--no-certify``): the
+      search of the paper's reproduction (``examples/reproduce_paper.py``) and of the
+      recorded robust searches, which must stay reproducible probe for probe.
+
+    Parameters
+    ----------
+    bracketing
+        One of :data:`BRACKETINGS`.
+    robust, certify
+        The search's options of the same names.
+    """
+    if bracketing not in BRACKETINGS:
+        expected = " or ".join(f'"{b}"' for b in BRACKETINGS)
+        raise InvalidValueError("bracketing", bracketing, expected)
+    if bracketing != "auto":
+        return bracketing
+    return "direct" if robust and certify else "fig1"
 
 
 class Fig1Bracket:

@@ -50,7 +50,14 @@ from typing import Any
 
 from maxload._checks import ACCURACY_MIN_KG, check_search_steps
 from maxload.errors import InvalidValueError
-from maxload.search.bracket import GRID_DECIMALS, Evaluation, Fig1Bracket, grid_step
+from maxload.search.bracket import (
+    BRACKETINGS,
+    GRID_DECIMALS,
+    Evaluation,
+    Fig1Bracket,
+    grid_step,
+    resolve_bracketing,
+)
 from maxload.search.min_time import min_time
 from maxload.search.outcomes import (
     BASE_OVER,
@@ -94,8 +101,6 @@ CERTIFY_GAP = 0.02
 #: certify: the resumed bisection between the indirect result and the direct limit ends
 #: when its bracket is at most this many accuracies e wide [1].
 CERTIFY_WIDTH = 0.25
-#: Bracketing rules of :func:`max_payload`.
-BRACKETINGS = ("fig1", "direct")
 #: Probes closer than this many accuracies e above the best get the retries [1].
 NEAR_JUMPS = 2.0
 #: Tolerance of grid and bound comparisons [kg].
@@ -239,14 +244,15 @@ def max_payload(
     robust: bool = True,
     certify: bool = True,
     retries: Sequence[str] = RETRY_STRATEGIES,
-    bracketing: str = "fig1",
+    bracketing: str = "auto",
     best_mesh: Mapping[str, Any] | None = None,
     on_best: Callable[[Any], None] | None = None,
 ) -> PayloadResult:
     """The Fig. 1 search for the maximum payload, robust to solver failures, certified.
 
-    The defaults are those of ``maxload solve``: the robust search from m_p,min
-    (``bracketing="fig1"``), then certification against the direct method.
+    The defaults are those of ``maxload solve``: the robust search bracketed from the
+    direct limit (``bracketing="auto"``, :func:`resolve_bracketing`), then
+    certification against the direct method.
 
     Parameters
     ----------
@@ -272,7 +278,9 @@ def max_payload(
     retries
         The retry strategies, in order (default :data:`RETRY_STRATEGIES`).
     bracketing
-        ``"fig1"`` (default): the paper's search from m_p,min.  ``"direct"``
+        ``"auto"`` (default): ``"direct"`` for the robust, certified search, else
+        ``"fig1"`` (:func:`resolve_bracketing`).  ``"fig1"``: the paper's search
+        from m_p,min.  ``"direct"``
         (robust only; fewer probes when the two methods agree): the direct
         method's maximum D first; the payload probed first is the largest point
         of Fig. 1's final grid (m_p,min + k h, h the smallest jump ≥ e that Fig. 1
@@ -280,9 +288,10 @@ def max_payload(
         a guess built from the direct solution at that payload; when it is
         feasible, the next grid point is above the bound, so it is infeasible by
         proof and is not solved, and the bracket is the one Fig. 1 finds
-        whenever the two methods agree.  When that first probe fails, lower grid
-        points are probed (see :func:`_direct_bracket`) and Fig. 1 continues
-        from the first feasible one, or runs from m_p,min.
+        whenever the two methods agree.  When that first probe fails, grid points
+        2, 4, 8, ... steps lower are probed (see :func:`_direct_bracket`) and Fig. 1
+        continues from the first feasible one with a growing jump, or runs from
+        m_p,min when none is.
     best_mesh
         With ``history``: the mesh of the best feasible solution of the
         interrupted search (:func:`maxload.results.checkpoint.read_best_mesh`);
@@ -306,9 +315,7 @@ def max_payload(
     e = s.accuracy if accuracy is None else float(accuracy)
     mp_max = s.payload_max if payload_max is None else float(payload_max)
     check_search_steps(jump, e, "step", "accuracy", ACCURACY_MIN_KG)
-    if bracketing not in BRACKETINGS:
-        expected = " or ".join(f'"{b}"' for b in BRACKETINGS)
-        raise InvalidValueError("bracketing", bracketing, expected)
+    bracketing = resolve_bracketing(bracketing, robust, certify)
     if bracketing == "direct" and not robust:
         raise InvalidValueError("bracketing", bracketing, '"fig1" with robust=False')
     strategies = tuple(retries) if robust else ()
@@ -408,10 +415,16 @@ def _direct_bracket(
     Probes the largest point of Fig. 1's final grid below the direct proof bound
     (from the direct solution there), and, when that is feasible, records the
     next grid point as infeasible by proof.  When it is not, grid points 2, 4,
-    8, ... steps lower are probed until one is feasible; the Fig. 1 loop then
-    continues from it, between it and the lowest failure above (False when
-    none down to m_p,min is feasible, or a probe does not converge from the direct
-    guess: Fig. 1 then starts at m_p,min).
+    8, ... steps lower are probed until one is feasible, each from the min-cost
+    direct solution at its payload; the Fig. 1 loop then continues from it,
+    warm-started, between it and the lowest failure above (False when none down
+    to m_p,min is feasible: Fig. 1 then starts at m_p,min).
+
+    A probe that does not converge from its direct guess also sends the search
+    lower (it used to hand over to Fig. 1 from m_p,min at once): on the real arms
+    the TPBVP near the direct limit does not converge from any guess measured,
+    and Fig. 1 from m_p,min then spends its probes far below the limit (UR5: m_p,min
+    0.5 kg, a limit near 30 kg).
     """
     if direct.update() is None:
         return False
@@ -437,12 +450,9 @@ def _direct_bracket(
         if above <= mp_max and above > direct.bound:
             prober.at(above, first="proof")
         return True
-    # Down from the direct limit in doubling steps of the grid, as long as the failures are
-    # converged motions that fail a check (the base drive): a probe that does not converge
-    # from the direct guess says the guess is poor, not where the limit is.
+    # Down from the direct limit in doubling steps of the grid after any failure.
     step = 2
-    history = prober.bracket.history
-    while k - step >= 1 and history[-1].outcome in (BASE_OVER, VERIFICATION_FAILED):
+    while k - step >= 1:
         lower = round(mp_min + (k - step) * h, GRID_DECIMALS)
         if prober.at(lower, first="direct guess", scout=True):
             return True
@@ -566,6 +576,7 @@ __all__ = [
     "infeasibility_proof",
     "max_payload",
     "min_time",
+    "resolve_bracketing",
     "static_proof",
     "static_shortfalls",
 ]

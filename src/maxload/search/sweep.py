@@ -87,7 +87,7 @@ class SweepPoint:
     robust, certify : bool
         :func:`~maxload.search.payload.max_payload`'s rule (``certify`` only when robust).
     bracketing : str
-        ``"fig1"`` or ``"direct"``.
+        ``"auto"``, ``"fig1"`` or ``"direct"`` (:func:`maxload.search.payload.resolve_bracketing`).
     directory : str or None
         Where the store writes the point's result.
     """
@@ -98,7 +98,7 @@ class SweepPoint:
     base_dir: str | None = None
     robust: bool = True
     certify: bool = True
-    bracketing: str = "fig1"
+    bracketing: str = "auto"
     directory: str | None = None
 
     def task(self) -> Task:

@@ -86,7 +86,8 @@ def check_rule(args: argparse.Namespace) -> None:
 
 def rule_args(args: argparse.Namespace) -> list[str]:
     """The ``--bracketing``, ``--plain`` and ``--no-certify`` options of a search command."""
-    out = [] if getattr(args, "bracketing", "fig1") == "fig1" else ["--bracketing", "direct"]
+    bracketing = getattr(args, "bracketing", "auto")
+    out = [] if bracketing == "auto" else ["--bracketing", bracketing]
     if getattr(args, "plain", False):
         return [*out, "--plain"]
     return out if getattr(args, "certify", True) else [*out, "--no-certify"]
