@@ -313,8 +313,8 @@ def layered_mesh(t: np.ndarray, lam: float) -> np.ndarray:
 
     Merges a uniform mesh of :data:`STIFF_INTERIOR_NODES` nodes and, at both ends,
     nodes whose spacing starts at :data:`LAYER_INTERVAL`/λ and grows by
-    :data:`LAYER_GROWTH` up to the uniform spacing; nodes closer than
-    :data:`MIN_INTERVAL` of the span to a neighbour are dropped.
+    :data:`LAYER_GROWTH` up to the uniform spacing; the nodes of ``t`` are kept
+    exactly, a new node closer than :data:`MIN_INTERVAL` of the span to another left out.
     """
     t0, tf = float(t[0]), float(t[-1])
     span = tf - t0
@@ -325,13 +325,14 @@ def layered_mesh(t: np.ndarray, lam: float) -> np.ndarray:
         offsets.append(offsets[-1] + h)
         h *= LAYER_GROWTH
     layer = np.array(offsets[1:])
-    fine = np.concatenate([t, np.linspace(t0, tf, STIFF_INTERIOR_NODES), t0 + layer, tf - layer])
-    fine = np.unique(fine)
-    keep = np.diff(fine, prepend=-np.inf) > MIN_INTERVAL * span
-    fine = fine[keep]
-    if fine[-1] != tf:  # the end node itself dropped as too close to its neighbour
-        fine[-1] = tf
-    return fine
+    extra = np.unique(
+        np.concatenate([np.linspace(t0, tf, STIFF_INTERIOR_NODES), t0 + layer, tf - layer])
+    )
+    extra = extra[np.diff(extra, prepend=-np.inf) > MIN_INTERVAL * span]
+    # the guess's own nodes kept exactly; a new node that close to one of them is left out
+    k = np.clip(np.searchsorted(t, extra), 1, t.size - 1)
+    near = np.minimum(np.abs(extra - t[k - 1]), np.abs(extra - t[k]))
+    return np.union1d(t, extra[near > MIN_INTERVAL * span])
 
 
 def grade_guess(

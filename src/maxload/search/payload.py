@@ -284,7 +284,7 @@ def max_payload(
         (robust only; fewer probes when the two methods agree): the direct
         method's maximum D first; the payload probed first is the largest point
         of Fig. 1's final grid (m_p,min + k h, h the smallest jump ≥ e that Fig. 1
-        reaches) below the proof bound D (1 + :data:`DIRECT_PROOF_MARGIN`), from
+        reaches) at or below D (and below the proof bound), from
         a guess built from the direct solution at that payload; when it is
         feasible, the next grid point is above the bound, so it is infeasible by
         proof and is not solved, and the bracket is the one Fig. 1 finds
@@ -412,7 +412,7 @@ def _direct_bracket(
 ) -> bool:
     """The direct-bracketing start of :func:`max_payload`; True when it found the bracket.
 
-    Probes the largest point of Fig. 1's final grid below the direct proof bound
+    Probes the largest point of Fig. 1's final grid at or below the direct maximum
     (from the direct solution there), and, when that is feasible, records the
     next grid point as infeasible by proof.  When it is not, grid points 2, 4,
     8, ... steps lower are probed until one is feasible, each from the min-cost
@@ -429,10 +429,11 @@ def _direct_bracket(
     if direct.update() is None:
         return False
     h = grid_step(jump, e)
-    top = min(direct.bound, mp_max)
+    # at most what the NLP itself carries: the proof bound adds a Richardson estimate and a
+    # margin to it (UR5: 30.006 kg on 100 nodes, bound 30.21 kg), and at a payload above the
+    # NLP's own maximum the min-cost NLP has no solution to start from
+    top = min(direct.payload, direct.bound, mp_max)
     k = math.floor((top - mp_min) / h + GRID_TOLERANCE)
-    if mp_min + k * h > top - GRID_TOLERANCE and top == direct.bound:
-        k -= 1  # strictly below the bound
     if k < 1:
         return False
     trial = round(mp_min + k * h, GRID_DECIMALS)
@@ -446,8 +447,11 @@ def _direct_bracket(
     # only sends the search lower, and the one that ends up bounding the bracket is
     # confirmed from the best solution, with retries, by the Fig. 1 loop that takes over.
     if prober.at(trial, first="direct guess", scout=True):
-        above = round(trial + h, GRID_DECIMALS)
-        if above <= mp_max and above > direct.bound:
+        # the lowest grid point above the proof bound (the next one, unless the NLP's own
+        # maximum is more than a grid step below its bound): Fig. 1 bisects up to it
+        j = math.floor((direct.bound - mp_min) / h + GRID_TOLERANCE) + 1
+        above = round(mp_min + max(j, k + 1) * h, GRID_DECIMALS)
+        if above <= mp_max:
             prober.at(above, first="proof")
         return True
     # Down from the direct limit in doubling steps of the grid after any failure.
