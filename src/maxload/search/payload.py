@@ -31,8 +31,9 @@ Certification (the default, as ``maxload solve``)
 exceeds the indirect result by more than :data:`CERTIFY_GAP`, or by more than
 the accuracy e, the indirect search resumes upward from the direct solution
 (bisection between the two, each probe also tried from a guess built from the
-direct solution), and the
-result reports both figures, the gap left and its likely cause.
+direct solution), and the result reports both figures, the gap left and its cause.
+The certified search brackets from the direct limit (``bracketing="auto"``, see
+:func:`~maxload.search.bracket.resolve_bracketing` and :func:`_direct_bracket`).
 
 Before searching, the task is checked at m_p,min (once:
 :func:`~maxload.search.proofs.static_shortfalls`); when even that is infeasible,
