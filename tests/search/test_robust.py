@@ -48,6 +48,8 @@ from maxload.search.payload import (
     evaluate_probe,
     infeasibility_proof,
     max_payload,
+    static_proof,
+    static_shortfalls,
 )
 
 #: Plain Fig. 1 results of the paper's cases (tests/test_search.py, REPRODUCTION.md) [kg].
@@ -170,9 +172,11 @@ def test_infeasible_only_when_proved() -> None:
     # without retries (the plain rule) the same failure is only "not converged"
     plain, _, _ = evaluate_probe(single, 1.6, warm)
     assert plain.outcome in (NOT_CONVERGED, VERIFICATION_FAILED) and plain.proof == ""
-    # a static shortfall is a proof too
+    # a static shortfall (an arm that cannot hold a boundary configuration at rest) is
+    # reported, but it is no proof: the boundary torque M a + g can use an acceleration
     gravity = maxload.load_task("puma-track-gravity")
-    assert infeasibility_proof(gravity, 2.0, None).startswith("static: joint2")
+    assert static_proof(static_shortfalls(gravity, 2.0)).startswith("static: joint2")
+    assert infeasibility_proof(gravity, 2.0, None) == ""
 
 
 def test_probe_attempts_survive_the_result_files() -> None:

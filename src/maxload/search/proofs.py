@@ -1,14 +1,21 @@
 """Proofs of infeasibility and the diagnosis of an infeasible task.
 
-Two proofs make a failed probe ``"infeasible"`` (not just a solver failure):
-an actuator cannot hold a boundary configuration at rest
-(:func:`static_shortfalls`), or the payload exceeds the direct method's maximum
-(:class:`DirectLimit`: the NLP of :mod:`maxload.direct.nlp` with every bound,
-base drive included, extrapolated to a fine mesh, plus
-:data:`DIRECT_PROOF_MARGIN`).  The NLP is solved by a local method, so the
-second proof is as strong as its optimum is global; it is the best evidence the
-package has.  :func:`diagnose` says which actuator runs out when even m_p,min is
-infeasible.
+One proof makes a failed probe ``"infeasible"`` (not just a solver failure):
+the payload exceeds the direct method's maximum (:class:`DirectLimit`: the NLP of
+:mod:`maxload.direct.nlp` with every bound, base drive included, extrapolated to a
+fine mesh, plus :data:`DIRECT_PROOF_MARGIN`).  The NLP is solved by a local method,
+so the proof is as strong as its optimum is global; it is the best evidence the
+package has.
+
+The static check (:func:`static_shortfalls`: an actuator cannot hold a boundary
+configuration at rest) is no proof that a motion is infeasible: Eq. 12–13 fix the
+boundary states, not that the arm stays at rest, and at t = 0 and t_f the torque
+M a + g meets its bound with an acceleration a ≠ 0.  On ur5-track-gravity the
+shoulder cannot hold the final configuration above 15.9 kg (213 N·m needed at
+25 kg, stall 150), while the TPBVP converges at 18–24 kg and the direct NLP carries
+30 kg.  The search checks it once, at m_p,min, where it ends the search with the
+diagnosis of :func:`diagnose` (a task whose arm cannot even hold its start and goal
+with the smallest payload); probes above are not "proved" infeasible by it.
 """
 
 from __future__ import annotations
@@ -240,13 +247,10 @@ def infeasibility_proof(
 ) -> str:
     """Why ``payload`` [kg] is infeasible, or "" when that is not proved.
 
-    Proofs: an actuator cannot hold a boundary configuration at rest
-    (:func:`static_shortfalls`), or the payload exceeds :attr:`DirectLimit.bound`
-    (after :meth:`DirectLimit.update` from ``warm``).
+    The proof: the payload exceeds :attr:`DirectLimit.bound` (after
+    :meth:`DirectLimit.update` from ``warm``).  A static shortfall is not one (module
+    docstring).
     """
-    proof = static_proof(static_shortfalls(task, payload))
-    if proof:
-        return proof
     if direct is not None:
         direct.update(warm)
         if payload > direct.bound:
