@@ -220,6 +220,7 @@ class _Prober:
             direct_first=resumed,
             prove=self.robust,
             first=first,
+            single=scout,
         )
         log.info("probe m_p = %.4g kg: %s (%.2f s)", mp, p.outcome, p.time)
         return p, sol, ver

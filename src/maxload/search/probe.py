@@ -151,6 +151,7 @@ def evaluate_probe(
     direct_first: bool = False,
     prove: bool | None = None,
     first: str = "warm start",
+    single: bool = False,
 ) -> tuple[Probe, TPBVPResult, Verification | None]:
     """Solve, verify and check the base drive at one payload (the feasibility test).
 
@@ -181,6 +182,11 @@ def evaluate_probe(
         is None) or ``"direct guess"`` (from ``direct.at(payload)``, the
         direct-bracketing search; falls back to the warm start when the direct
         method has no solution there).
+    single
+        A ``"direct guess"`` first attempt is one solve_bvp run, without the
+        R-continuation that follows a failed one otherwise (direct bracketing's way
+        down, where a failure only sends the search lower: on ur5-track-gravity at
+        30 kg the continuation's five solves took 150 of the probe's 184 s, all failed).
 
     Returns
     -------
@@ -197,7 +203,7 @@ def evaluate_probe(
     attempts: list[dict] = []
 
     def run(
-        strategy: str, g
+        strategy: str, g, once: bool = False
     ) -> tuple[TPBVPResult, Outcome, str, Verification | None, float | None]:
         ta = time.perf_counter()
         # Fig. 1: a warm-started probe that fails counts as a failure (no R-continuation);
@@ -208,7 +214,7 @@ def evaluate_probe(
             guess=g,
             final_time=final_time,
             continuation=g is None,
-            strategy=strategy,
+            strategy="warm start" if once else strategy,
         )
         outcome, msg, ver, ratio = check_solution(task, payload, sol, final_time)
         attempts.append(
@@ -227,7 +233,7 @@ def evaluate_probe(
         raise InvalidValueError("first", first, " or ".join(f'"{f}"' for f in FIRST_ATTEMPTS))
     at = direct_guess(task, payload, direct) if first == "direct guess" else None
     if at is not None:
-        sol, outcome, msg, ver, ratio = run("direct guess", at)
+        sol, outcome, msg, ver, ratio = run("direct guess", at, once=single)
     else:
         sol, outcome, msg, ver, ratio = run("warm start", guess)
     proof = ""
