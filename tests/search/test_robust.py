@@ -291,14 +291,16 @@ def test_direct_bracketing_walks_down_on_case2() -> None:
     """On puma-track the direct limit is out of the TPBVP's reach (the base drive).
 
     The search walks down Fig. 1's grid from the direct limit in doubling steps while the
-    probes converge and fail the base-drive check, then bisects: the plain result again.
+    probes fail (converged motions over the base drive's bound, or, each scout being one
+    solve from its direct guess, not converged), then bisects: the plain result again.
     """
     res = max_payload(maxload.load_task("puma-track"), bracketing="direct", certify=False)
     assert res.success and res.payload == PLAIN_CASE2 and res.verification.passed
     first = res.history[0]
     assert first.outcome == BASE_OVER and first.value > 18.0
     scouts = [p for p in res.history if p.attempts[0]["strategy"] == "direct guess"]
-    assert [p.outcome for p in scouts[:-1]] == [BASE_OVER] * (len(scouts) - 1)
+    assert all(p.outcome in (BASE_OVER, NOT_CONVERGED) for p in scouts[:-1])
+    assert all(len(p.attempts) == 1 for p in scouts)  # one solve each
     assert scouts[-1].feasible and scouts[-1].value < PLAIN_CASE2
     # 2, 4, 8, ... grid steps (h = 0.125 kg) below the first probe
     steps = [(first.value - p.value) / 0.125 for p in scouts[1:]]
