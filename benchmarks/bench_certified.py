@@ -55,7 +55,8 @@ def bench(name: str) -> tuple[str, list[str]]:
     row = (
         f"| `{name}` | {d.payload:.3f} kg ({t_direct:.1f} s) | "
         + (f"{res.payload:.3f} kg" if res.success else "none")
-        + f" | {100 * gap:+.1f} % | {'yes' if cert else 'no'} | {len(res.history)} | "
+        + (f" | {100 * gap:+.1f} %" if res.success else " | —")
+        + f" | {'yes' if cert else 'no'} | {len(res.history)} | "
         f"{t_search:.1f} s | {t_search / t_direct:.1f} | {'yes' if verified else 'no'} |"
     )
     probes = [f"- `{name}`: {res.message}"]

@@ -349,8 +349,10 @@ def max_payload(
         bracket.start_on_grid()
         bracket.run(prober, from_start=False)
     elif shortfalls or bracket.run(prober).best is None:
-        diag = diagnose(task, mp_min, shortfalls=shortfalls)
         probes = bracket.history
+        at_min = [p for p in probes if p.value == mp_min and not shortfalls]
+        why = f"at m_p,min: {at_min[-1].outcome} ({at_min[-1].message})" if at_min else None
+        diag = diagnose(task, mp_min, shortfalls=shortfalls, failure=why)
         return PayloadResult(
             success=False,
             status=SearchStatus.NONE_FEASIBLE,

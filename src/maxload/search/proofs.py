@@ -262,7 +262,11 @@ def infeasibility_proof(
 
 
 def diagnose(
-    task: Task, payload: float | None = None, *, shortfalls: list[dict] | None = None
+    task: Task,
+    payload: float | None = None,
+    *,
+    shortfalls: list[dict] | None = None,
+    failure: str | None = None,
 ) -> Diagnosis:
     """Which actuator cannot do the task at ``payload`` (default m_p,min), when, by how much.
 
@@ -279,6 +283,9 @@ def diagnose(
     shortfalls
         ``static_shortfalls(task, payload)`` when the caller has it already (the
         search checks m_p,min once); computed here when None.
+    failure
+        How the bounded TPBVP at ``payload`` failed (the search's probe outcome and
+        message); None: "did not converge".
     """
     mp = task.search.payload_min if payload is None else payload
     robot = task.robot
@@ -320,6 +327,6 @@ def diagnose(
     else:
         msg = (
             f"no actuator runs out on the unbounded optimum at m_p = {mp:g} kg; the bounded "
-            "TPBVP did not converge"
+            "TPBVP " + ("did not converge" if failure is None else failure)
         )
     return Diagnosis(static_ok, shortfalls + empty, msg)
