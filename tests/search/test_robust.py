@@ -48,6 +48,8 @@ from maxload.search.payload import (
     evaluate_probe,
     infeasibility_proof,
     max_payload,
+    static_proof,
+    static_shortfalls,
 )
 
 #: Plain Fig. 1 results of the paper's cases (tests/test_search.py, REPRODUCTION.md) [kg].
@@ -170,9 +172,11 @@ def test_infeasible_only_when_proved() -> None:
     # without retries (the plain rule) the same failure is only "not converged"
     plain, _, _ = evaluate_probe(single, 1.6, warm)
     assert plain.outcome in (NOT_CONVERGED, VERIFICATION_FAILED) and plain.proof == ""
-    # a static shortfall is a proof too
+    # a static shortfall (an arm that cannot hold a boundary configuration at rest) is
+    # reported, but it is no proof: the boundary torque M a + g can use an acceleration
     gravity = maxload.load_task("puma-track-gravity")
-    assert infeasibility_proof(gravity, 2.0, None).startswith("static: joint2")
+    assert static_proof(static_shortfalls(gravity, 2.0)).startswith("static: joint2")
+    assert infeasibility_proof(gravity, 2.0, None) == ""
 
 
 def test_probe_attempts_survive_the_result_files() -> None:
@@ -287,14 +291,16 @@ def test_direct_bracketing_walks_down_on_case2() -> None:
     """On puma-track the direct limit is out of the TPBVP's reach (the base drive).
 
     The search walks down Fig. 1's grid from the direct limit in doubling steps while the
-    probes converge and fail the base-drive check, then bisects: the plain result again.
+    probes fail (converged motions over the base drive's bound, or, each scout being one
+    solve from its direct guess, not converged), then bisects: the plain result again.
     """
     res = max_payload(maxload.load_task("puma-track"), bracketing="direct", certify=False)
     assert res.success and res.payload == PLAIN_CASE2 and res.verification.passed
     first = res.history[0]
     assert first.outcome == BASE_OVER and first.value > 18.0
     scouts = [p for p in res.history if p.attempts[0]["strategy"] == "direct guess"]
-    assert [p.outcome for p in scouts[:-1]] == [BASE_OVER] * (len(scouts) - 1)
+    assert all(p.outcome in (BASE_OVER, NOT_CONVERGED) for p in scouts[:-1])
+    assert all(len(p.attempts) == 1 for p in scouts)  # one solve each
     assert scouts[-1].feasible and scouts[-1].value < PLAIN_CASE2
     # 2, 4, 8, ... grid steps (h = 0.125 kg) below the first probe
     steps = [(first.value - p.value) / 0.125 for p in scouts[1:]]

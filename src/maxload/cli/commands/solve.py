@@ -86,7 +86,8 @@ def check_rule(args: argparse.Namespace) -> None:
 
 def rule_args(args: argparse.Namespace) -> list[str]:
     """The ``--bracketing``, ``--starts``, ``--plain`` and ``--no-certify`` options of a search."""
-    out = [] if getattr(args, "bracketing", "fig1") == "fig1" else ["--bracketing", "direct"]
+    bracketing = getattr(args, "bracketing", "auto")
+    out = [] if bracketing == "auto" else ["--bracketing", bracketing]
     if getattr(args, "starts", 1) != 1:
         out += ["--starts", str(args.starts)]
     if getattr(args, "plain", False):
