@@ -73,7 +73,8 @@ def strong_plain(strong: maxload.Task) -> maxload.PayloadResult:
 
 @pytest.fixture(scope="module")
 def strong_robust(strong: maxload.Task) -> maxload.PayloadResult:
-    return max_payload(strong, accuracy=E_STRONG, certify=True)
+    # the robust Fig. 1 rule from m_p,min (its retries are what these tests check)
+    return max_payload(strong, accuracy=E_STRONG, certify=True, bracketing="fig1")
 
 
 # ------------------------------------------------------------- the strong arm

@@ -35,7 +35,8 @@ the accuracy e, the indirect search resumes upward from the direct solution
 (bisection between the two, each probe also tried from a guess built from the
 direct solution), and the result reports both figures, the gap left and its cause.
 The certified search brackets from the direct limit (``bracketing="auto"``, see
-:func:`~maxload.search.bracket.resolve_bracketing` and :func:`_direct_bracket`).
+:func:`~maxload.search.bracket.resolve_bracketing` and
+:func:`~maxload.search.direct_start.direct_bracket`).
 
 Before searching, the task is checked at m_p,min (once:
 :func:`~maxload.search.proofs.static_shortfalls`); when even that is infeasible,
@@ -62,6 +63,7 @@ from maxload.search.bracket import (
     grid_step,
     resolve_bracketing,
 )
+from maxload.search.direct_start import GRID_TOLERANCE, direct_bracket
 from maxload.search.min_time import min_time
 from maxload.search.outcomes import (
     BASE_OVER,
@@ -107,8 +109,6 @@ CERTIFY_GAP = 0.02
 CERTIFY_WIDTH = 0.25
 #: Probes closer than this many accuracies e above the best get the retries [1].
 NEAR_JUMPS = 2.0
-#: Tolerance of grid and bound comparisons [kg].
-GRID_TOLERANCE = 1e-9
 #: Decimals of a payload in the keys of replayed probes.
 REPLAY_DECIMALS = 12
 
@@ -295,7 +295,7 @@ def max_payload(
         feasible, the next grid point is above the bound, so it is infeasible by
         proof and is not solved, and the bracket is the one Fig. 1 finds
         whenever the two methods agree.  When that first probe fails, grid points
-        2, 4, 8, ... steps lower are probed (see :func:`_direct_bracket`) and Fig. 1
+        2, 4, 8, ... steps lower are probed (see :func:`~maxload.search.direct_start.direct_bracket`) and Fig. 1
         continues from the first feasible one with a growing jump, or runs from
         m_p,min when none is.
     best_mesh
@@ -358,7 +358,7 @@ def max_payload(
     shortfalls = static_shortfalls(task, mp_min)  # the one static check of the search
     hinted = False
     if bracketing == "direct" and not shortfalls:
-        hinted = _direct_bracket(direct, mp_min, jump, e, mp_max, prober)
+        hinted = direct_bracket(direct, mp_min, jump, e, mp_max, prober)
     if hinted:
         bracket.start_on_grid()
         bracket.run(prober, from_start=False)
@@ -418,68 +418,6 @@ def max_payload(
         rule=rule,
         **{**direct_fields(), **cert},
     )
-
-
-def _direct_bracket(
-    direct: DirectLimit,
-    mp_min: float,
-    jump: float,
-    e: float,
-    mp_max: float,
-    prober: _Prober,
-) -> bool:
-    """The direct-bracketing start of :func:`max_payload`; True when it found the bracket.
-
-    Probes the largest point of Fig. 1's final grid at or below the direct maximum
-    (from the direct solution there), and, when that is feasible, records the
-    next grid point as infeasible by proof.  When it is not, grid points 2, 4,
-    8, ... steps lower are probed until one is feasible, each from the min-cost
-    direct solution at its payload; the Fig. 1 loop then continues from it,
-    warm-started, between it and the lowest failure above (False when none down
-    to m_p,min is feasible: Fig. 1 then starts at m_p,min).
-
-    A probe that does not converge from its direct guess also sends the search
-    lower (it used to hand over to Fig. 1 from m_p,min at once): on the real arms
-    the TPBVP near the direct limit does not converge from any guess measured,
-    and Fig. 1 from m_p,min then spends its probes far below the limit (UR5: m_p,min
-    0.5 kg, a limit near 30 kg).
-    """
-    if direct.update() is None:
-        return False
-    h = grid_step(jump, e)
-    # at most what the NLP itself carries: the proof bound adds a Richardson estimate and a
-    # margin to it (UR5: 30.006 kg on 100 nodes, bound 30.21 kg), and at a payload above the
-    # NLP's own maximum the min-cost NLP has no solution to start from
-    top = min(direct.payload, direct.bound, mp_max)
-    k = math.floor((top - mp_min) / h + GRID_TOLERANCE)
-    if k < 1:
-        return False
-    trial = round(mp_min + k * h, GRID_DECIMALS)
-    log.info(
-        "direct bracketing: direct maximum %.5g kg (proof bound %.5g kg), first probe %.5g kg",
-        direct.payload,
-        direct.bound,
-        trial,
-    )
-    # Each probe here from the direct solution at its payload and without retries: a failure
-    # only sends the search lower, and the one that ends up bounding the bracket is
-    # confirmed from the best solution, with retries, by the Fig. 1 loop that takes over.
-    if prober.at(trial, first="direct guess", scout=True):
-        # the lowest grid point above the proof bound (the next one, unless the NLP's own
-        # maximum is more than a grid step below its bound): Fig. 1 bisects up to it
-        j = math.floor((direct.bound - mp_min) / h + GRID_TOLERANCE) + 1
-        above = round(mp_min + max(j, k + 1) * h, GRID_DECIMALS)
-        if above <= mp_max:
-            prober.at(above, first="proof")
-        return True
-    # Down from the direct limit in doubling steps of the grid after any failure.
-    step = 2
-    while k - step >= 1:
-        lower = round(mp_min + (k - step) * h, GRID_DECIMALS)
-        if prober.at(lower, first="direct guess", scout=True):
-            return True
-        step *= 2
-    return False
 
 
 def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict:
