@@ -75,6 +75,13 @@ class DynamicsEvaluation:
         ∂a_nr/∂q_nr and ∂a_nr/∂v_nr at fixed u.
     base_force : (n_base, N) or None [N or N·m]
         Base rows of RNEA at the actual accelerations.
+    M_ba : (N, n_base, m) or None [kg·m² or kg·m]
+        ``base_rows``: the base–arm block of M, so that the base force is
+        ``τ0_base + M_ba a`` (affine in u through a = Z (u − τ₀)).
+    tau0_base : (n_base, N) or None [N or N·m]
+        ``base_rows``: base rows of RNEA at zero arm acceleration.
+    dfb_dq, dfb_dv : (N, n_base, m) or None
+        ``base_rows`` with ``derivatives``: ∂F_b/∂q_nr and ∂F_b/∂v_nr at fixed u.
     """
 
     a: np.ndarray
@@ -83,6 +90,10 @@ class DynamicsEvaluation:
     da_dq: np.ndarray | None = None
     da_dv: np.ndarray | None = None
     base_force: np.ndarray | None = None
+    M_ba: np.ndarray | None = None
+    tau0_base: np.ndarray | None = None
+    dfb_dq: np.ndarray | None = None
+    dfb_dv: np.ndarray | None = None
 
 
 class ReducedDynamics:
@@ -167,6 +178,7 @@ class ReducedDynamics:
         control: object | None = None,
         reuse: DynamicsEvaluation | None = None,
         reuse_mass: DynamicsEvaluation | None = None,
+        base_rows: bool = False,
     ) -> DynamicsEvaluation:
         """Evaluate the reduced dynamics at N nodes.
 
@@ -189,6 +201,10 @@ class ReducedDynamics:
         reuse_mass
             An evaluation at the same (t, q_nr) (v_nr may differ): its Z is
             reused (M depends on q only), saving the CRBA pass.
+        base_rows
+            Also return the affine map of the base force in u (``M_ba``,
+            ``tau0_base``), and with ``derivatives`` its derivatives at fixed u;
+            ``control`` is then called as ``control(Z, tau0, v_nr, base=(M_ba, tau0_base))``.
         """
         robot = self.robot
         model, data = robot.model, robot.data
@@ -210,14 +226,20 @@ class ReducedDynamics:
         # Pinocchio's outputs are copied whole into node stacks and the arm blocks are
         # cut out afterwards in one vectorised operation: per-node fancy indexing would
         # cost several times the Pinocchio calls themselves.
+        base_v = self._base_v
+        base_rows = base_rows and base_v.size > 0
+        M_ba = tau0_base = None
         if reuse is not None:
             Z, tau0 = reuse.Z, reuse.tau0
+            M_ba, tau0_base = reuse.M_ba, reuse.tau0_base
         elif reuse_mass is not None:
-            Z = reuse_mass.Z
+            Z, M_ba = reuse_mass.Z, reuse_mass.M_ba
             T = np.empty((N, nv))
             for k in range(N):
                 T[k] = rnea(model, data, Q[k], V[k], A[k])
             tau0 = T[:, arm].T
+            if base_rows:
+                tau0_base = T[:, base_v].T.copy()
         else:
             T = np.empty((N, nv))
             Mf = np.empty((N, nv, nv))
@@ -225,19 +247,28 @@ class ReducedDynamics:
                 T[k] = rnea(model, data, Q[k], V[k], A[k])
                 Mf[k] = crba(model, data, Q[k])
             tau0 = T[:, arm].T
+            if base_rows:
+                tau0_base = T[:, base_v].T.copy()
+                # CRBA fills the upper triangle: the base–arm block from whichever holds it
+                Mu = np.triu(Mf)
+                M_ba = (Mu + np.swapaxes(np.triu(Mf, 1), 1, 2))[:, base_v][:, :, self._arm_v]
             Mnn = Mf[:, arm][:, :, arm]
             iu = self._triu
             Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
             Z = np.linalg.inv(Mnn)
+        if base_rows and (M_ba is None or tau0_base is None):
+            raise InvalidValueError("reuse", None, "an evaluation made with base_rows=True")
         if u is None:
             if control is None:
                 raise InvalidValueError("u", None, "torques or a control law")
-            u = control(Z, tau0, v_nr)
+            if base_rows:
+                u = control(Z, tau0, v_nr, base=(M_ba, tau0_base))
+            else:
+                u = control(Z, tau0, v_nr)
         a = np.einsum("kij,jk->ik", Z, u - tau0)
-        out = DynamicsEvaluation(a=a, Z=Z, tau0=tau0)
+        out = DynamicsEvaluation(a=a, Z=Z, tau0=tau0, M_ba=M_ba, tau0_base=tau0_base)
         if derivatives or base_force:
             A[:, self._arm_v] = a.T
-            base_v = self._base_v
             if derivatives:
                 Dq = np.empty((N, nv, nv))
                 Dv = np.empty((N, nv, nv))
@@ -252,6 +283,10 @@ class ReducedDynamics:
                         Dq[k], Dv[k], _ = derivs(model, data, Q[k], V[k], A[k])
                 out.da_dq = -np.matmul(Z, Dq[:, arm][:, :, arm])
                 out.da_dv = -np.matmul(Z, Dv[:, arm][:, :, arm])
+                if base_rows:
+                    # F_b = RNEA_b(q, v, [a_r, a(x, u)]): ∂F_b/∂x = ∂τ_b/∂x|_a + M_ba ∂a/∂x
+                    out.dfb_dq = Dq[:, base_v][:, :, arm] + np.matmul(M_ba, out.da_dq)
+                    out.dfb_dv = Dv[:, base_v][:, :, arm] + np.matmul(M_ba, out.da_dv)
             elif base_force:
                 T = np.empty((N, nv))
                 for k in range(N):

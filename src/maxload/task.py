@@ -85,6 +85,9 @@ MAX_NAME_LENGTH = 100
 MAX_DESCRIPTION_LENGTH = 2000
 #: Largest actuator constant or weight [N·m, N·m·s/rad, rad/s, 1].
 MAX_CONSTANT = 1e12
+#: Rules for the base drive's bound (``[solver] base_constraint``): a constraint of the
+#: minimum principle, or the paper's check after solving.
+BASE_CONSTRAINTS = ("pmp", "post-check")
 _TOP_KEYS = {
     "name",
     "description",
@@ -162,6 +165,13 @@ class SolverSettings:
         Largest mesh.
     bound_sensitivity : bool
         Costate equation with the active-bound term (see :mod:`maxload.indirect.pmp`).
+    base_constraint : str
+        How the base drive's bound (``[base_actuators]``) is treated, one of
+        :data:`BASE_CONSTRAINTS`: ``"pmp"`` (the default) makes it a mixed
+        control–state constraint of the minimum principle, so the TPBVP's optimum
+        keeps the base force within its bound; ``"post-check"`` is the paper's rule:
+        the TPBVP ignores it and the search rejects a solution whose base force
+        leaves it (see :mod:`maxload.indirect.pmp`).
     warm_nodes : int
         Warm starts are coarsened to at most this many nodes.  30 by default:
         solve_bvp refines a coarse guess where it needs to, and a fine one costs
@@ -174,6 +184,7 @@ class SolverSettings:
     max_nodes: int = 1_000
     bound_sensitivity: bool = True
     warm_nodes: int = 30
+    base_constraint: str = "pmp"
 
 
 @dataclass
@@ -431,7 +442,13 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         max_nodes=sv.integer("max_nodes", ds.max_nodes, minimum=10),
         bound_sensitivity=sv.boolean("bound_sensitivity", ds.bound_sensitivity),
         warm_nodes=sv.integer("warm_nodes", ds.warm_nodes, minimum=10),
+        base_constraint=sv.string("base_constraint", ds.base_constraint),
     )
+    if solver.base_constraint not in BASE_CONSTRAINTS:
+        raise sv.err(
+            "base_constraint",
+            f"expected one of {list(BASE_CONSTRAINTS)}, got {solver.base_constraint!r}",
+        )
     return Task(
         name=name,
         description=description,

@@ -538,13 +538,16 @@ def package_result(
     t, y = res.x, res.y
     q, v, p1, p2 = y[:m], y[m : 2 * m], y[2 * m : 3 * m], y[3 * m :]
     ev_law: list = []
-
-    def control(Z, tau0, v_nr):
-        ev_law.append(problem.control(Z, p2, v_nr))
-        return ev_law[0].u
-
+    rows = {"base_rows": True} if problem.base_constrained else {}
     ev = problem.dynamics.evaluate(
-        t, q, v, None, derivatives=False, base_force=True, control=control
+        t,
+        q,
+        v,
+        None,
+        derivatives=False,
+        base_force=True,
+        control=problem.control_callback(t, p2, ev_law),
+        **rows,
     )
     law = ev_law[0]
     fe = final_state_error(problem, y[:, -1], task.accuracy.Wp, task.accuracy.Wv)

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from maxload.dynamics import _index_slice
-from maxload.indirect.pmp import PMPProblem, build_problem
+from maxload.indirect.pmp import ControlLaw, PMPProblem, build_problem
 from maxload.trajectory import Trajectory
 
 
@@ -36,10 +36,17 @@ def solution_control(
 
 
 def _control_on(problem: PMPProblem, sol: Callable, t: np.ndarray) -> np.ndarray:
-    """Eq. 32's torque (m, N) [N·m] at times t on ``sol(t) -> y`` (solver scaling)."""
+    """Eq. 32's torque (m, N) [N·m] at times t on ``sol(t) -> y`` (solver scaling).
+
+    With the base drive's bound a constraint of the problem, the minimiser of H over
+    the torque box and the base-drive slab (:meth:`PMPProblem.control`), which needs
+    the base rows of RNEA as well: one evaluation of the dynamics at the nodes.
+    """
     t = np.atleast_1d(np.asarray(t, dtype=float))
     m = problem.m
     y = sol(t)
+    if problem.base_constrained:
+        return control_law_on(problem, t, y).u
     robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     Q = np.empty((t.size, robot.nq))
@@ -54,6 +61,33 @@ def _control_on(problem: PMPProblem, sol: Callable, t: np.ndarray) -> np.ndarray
     iu = np.triu_indices(m, 1)
     Mnn[:, iu[1], iu[0]] = Mnn[:, iu[0], iu[1]]  # CRBA fills the upper triangle
     return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
+
+
+def control_law_on(problem: PMPProblem, t: np.ndarray, y: np.ndarray) -> ControlLaw:
+    """The control law at N nodes (t (N,) [s], y (4m, N) in solver scaling), with its
+    multipliers: the box saturation and, with the base bound, ν and G.
+
+    Parameters
+    ----------
+    problem
+        The PMP problem.
+    t : (N,) [s]
+    y : (4m, N)
+        State and scaled costate.
+    """
+    m = problem.m
+    law: list[ControlLaw] = []
+    rows = {"base_rows": True} if problem.base_constrained else {}
+    problem.dynamics.evaluate(
+        t,
+        y[:m],
+        y[m : 2 * m],
+        None,
+        derivatives=False,
+        control=problem.control_callback(t, y[3 * m :], law),
+        **rows,
+    )
+    return law[0]
 
 
 def solution_cost(problem: PMPProblem, res) -> float:
@@ -82,4 +116,4 @@ def solution_cost(problem: PMPProblem, res) -> float:
     return float(np.sum(h * (L[: n - 1] + 4.0 * L[n:] + L[1:n]) / 6.0))
 
 
-__all__ = ["solution_control", "solution_cost"]
+__all__ = ["control_law_on", "solution_control", "solution_cost"]

@@ -24,6 +24,42 @@ condition a true optimum satisfies; ``bound_sensitivity=False`` reproduces the
 paper's equations.  The term vanishes wherever no torque is saturated, and
 for constant bounds (K₂ = 0).
 
+The base drive as a mixed control–state constraint
+--------------------------------------------------
+With the base motion prescribed, the base drive's force F_b is no control of the
+TPBVP but a function of the state and the arm torques, affine in U
+(:mod:`maxload.indirect.base_qp`): ``F_b = c(x) + G(x) U`` with ``G = M_ba Z``.  The
+paper checks its bound only after solving (``base_constraint = "post-check"``); then
+the optimum is the one of the arm's weights, and the payload at which the check
+fails depends on W₁, W₂, R although feasibility does not.  With
+``base_constraint = "pmp"`` the bound ``C(x, U) = F_b(x, U) − F_b⁺(t) ≤ 0`` (and
+``F_b⁻(t) − F_b ≤ 0``; the base speed, hence the bound, is a function of t) enters
+the minimum principle as a mixed constraint.  The augmented Hamiltonian is
+
+    𝓗 = H + μ₊ᵀ(U − U⁺(v)) + μ₋ᵀ(U⁻(v) − U) + ν₊(F_b − F_b⁺) + ν₋(F_b⁻ − F_b),
+
+all multipliers ≥ 0 and complementary to their constraints.  The control minimises
+H over the polytope Ω(x) of box and slab at each node (the closed form of
+:func:`~maxload.indirect.base_qp.minimise_on_slab`, replacing Eq. 32's clip), with
+stationarity (Eq. 31 extended)
+
+    R U + Zᵀψ₂ + μ + Gᵀν = 0,    μ = μ₊ − μ₋,  ν = ν₊ − ν₋,
+
+and the costate equations (Eq. 30) become ψ̇ = −∂𝓗/∂x:
+
+    ψ̇₁ = −W₁ X₁ − (∂N/∂X₁ + ∂Z/∂X₁ U)ᵀψ₂ − (∂F_b/∂X₁)ᵀ ν,
+    ψ̇₂ = −W₂ X₂ − ψ₁ − (∂N/∂X₂ + ∂Z/∂X₂ U)ᵀψ₂ − K₂ μ − (∂F_b/∂X₂)ᵀ ν,
+
+the derivatives of F_b at fixed U (``∂F_b/∂x = ∂τ_b/∂x|_θ̈ + M_ba ∂θ̈/∂x``, from
+Pinocchio's RNEA derivatives).  By the envelope theorem this is again the total
+derivative of the minimised Hamiltonian, as for the torque bounds above: the
+``−K₂ μ`` term is the active-bound term (``bound_sensitivity``, with μ now taken
+from the extended stationarity), and ``−(∂F_b/∂x)ᵀν`` is present whenever the base
+bound is a constraint.  Where the slab is inactive (ν = 0) the equations are Eq. 29–32
+exactly, number for number.  The TPBVP keeps its 4m unknowns and its boundary
+conditions; the Jacobian of :meth:`PMPProblem.jac` differences this right-hand side
+as before.  Only one bounded base coordinate is supported (G a row: a track).
+
 Scaling
 -------
 Only the ratios of W₁, W₂, R matter, so the problem is solved with the weights
@@ -42,7 +78,9 @@ import numpy as np
 from maxload._checks import diagonal_matrix_required
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
+from maxload.indirect.base_qp import minimise_on_slab
 from maxload.model.actuators import DCMotorBounds
+from maxload.task import BASE_CONSTRAINTS
 
 if TYPE_CHECKING:
     from maxload.task import Task
@@ -86,10 +124,34 @@ class ControlLaw:
     """The control of Eq. 32 at N nodes and what the Jacobians need of it."""
 
     u: np.ndarray  # (m, N) applied torque [N·m]
-    u_free: np.ndarray  # (m, N) unconstrained −R⁻¹Zᵀψ₂ [N·m]
+    u_free: np.ndarray  # (m, N) unconstrained −R⁻¹Zᵀψ₂ [N·m] (minus R⁻¹Gᵀν with the slab)
     upper: np.ndarray  # (m, N) U⁺(v)
     lower: np.ndarray  # (m, N) U⁻(v)
     saturated: np.ndarray  # (m, N) bool: on a bound
+    #: (n_base, N) signed multiplier ν of the base-drive bound (scaled costate units), or None
+    nu: np.ndarray | None = None
+    #: (n_base, m, N) G = M_ba Z, the base force's gradient in u, or None
+    G: np.ndarray | None = None
+    #: (N,) bool: no torque in the box keeps the base force within its bound, or None
+    base_infeasible: np.ndarray | None = None
+
+
+@dataclass
+class BaseRows:
+    """The base force's affine map F_b = c + G u and its bounds at N nodes.
+
+    Attributes
+    ----------
+    G : (n_base, m, N) [N/(N·m)]
+    c : (n_base, N) [N]
+    lower, upper : (n_base, N) [N]
+        F_b⁻(v_b(t)), F_b⁺(v_b(t)).
+    """
+
+    G: np.ndarray
+    c: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
 
 
 class PMPProblem:
@@ -111,7 +173,12 @@ class PMPProblem:
     sharpness
         None for the exact clip of Eq. 32; a positive number for a smooth
         saturation (softplus of width ``1/sharpness`` in torque units) used
-        for continuation.
+        for continuation.  With the base bound, the slab's multiplier is that of
+        the exact minimiser and the smooth clip is applied to the shifted torque.
+    base_bounds
+        The base drive's DC-motor bounds as a constraint of the minimum principle
+        (module doc); None: the base drive is not part of the problem (it may be
+        checked after solving).  Needs ``bounds`` and one base coordinate.
     """
 
     def __init__(
@@ -126,6 +193,7 @@ class PMPProblem:
         final_time: float,
         bound_sensitivity: bool = True,
         sharpness: float | None = None,
+        base_bounds: DCMotorBounds | None = None,
     ) -> None:
         m = dynamics.m
         self.dynamics = dynamics
@@ -153,6 +221,19 @@ class PMPProblem:
         self.final_time = float(final_time)
         self.bound_sensitivity = bound_sensitivity
         self.sharpness = sharpness
+        if base_bounds is not None:
+            robot = getattr(dynamics, "robot", None)
+            n_base = 0 if robot is None else int(robot.n_base)
+            if bounds is None:
+                raise InvalidValueError("bounds", None, "arm torque bounds with a base-drive bound")
+            if base_bounds.n != 1 or n_base != 1:
+                raise InvalidValueError(
+                    "base_bounds",
+                    f"{base_bounds.n} bounded of {n_base} base coordinates",
+                    "one bounded base coordinate (a track) for base_constraint = 'pmp'; "
+                    "use 'post-check' for other bases",
+                )
+        self.base_bounds = base_bounds
         #: evaluation counters, shared with the copies made by :meth:`with_options`
         self.counters = {"rhs": 0, "jac": 0, "rhs_nodes": 0}
         # the last two right-hand-side evaluations (solve_bvp evaluates f at the nodes and
@@ -177,8 +258,39 @@ class PMPProblem:
         return self.counters["jac"]
 
     # ------------------------------------------------------------ control law
-    def control(self, Z: np.ndarray, p2: np.ndarray, v: np.ndarray) -> ControlLaw:
-        """Eq. 32 at N nodes: Z (N, m, m), p₂ (m, N) scaled costate, v (m, N)."""
+    @property
+    def base_constrained(self) -> bool:
+        """The base drive's bound is a constraint of the minimum principle."""
+        return self.base_bounds is not None
+
+    def base_rows(self, t: np.ndarray, Z: np.ndarray, tau0: np.ndarray, base) -> BaseRows:
+        """F_b = c + G u and its bounds at N nodes from ``base = (M_ba, τ0_base)``.
+
+        Parameters
+        ----------
+        t : (N,) [s]
+        Z : (N, m, m)
+        tau0 : (m, N) [N·m]
+        base : ((N, n_base, m), (n_base, N))
+            What :meth:`ReducedDynamics.evaluate` gives with ``base_rows=True``.
+        """
+        M_ba, tau0_b = base
+        G = np.matmul(M_ba, Z)  # (N, n_base, m)
+        c = tau0_b - np.einsum("kbi,ik->bk", G, tau0)
+        vr = self.dynamics.base_states(np.atleast_1d(t))[1]
+        return BaseRows(
+            np.moveaxis(G, 0, -1), c, self.base_bounds.lower(vr), self.base_bounds.upper(vr)
+        )
+
+    def control(
+        self, Z: np.ndarray, p2: np.ndarray, v: np.ndarray, base: BaseRows | None = None
+    ) -> ControlLaw:
+        """Eq. 32 at N nodes: Z (N, m, m), p₂ (m, N) scaled costate, v (m, N).
+
+        With the base bound a constraint (:attr:`base_constrained`), ``base``
+        (:meth:`base_rows`) is required and the control is the minimiser of H over
+        the torque box and the base-drive slab (module doc).
+        """
         ZT_p2 = np.einsum("kji,jk->ik", Z, p2)  # Zᵀ p₂, (m, N)
         u_free = -self._Rinv @ ZT_p2
         if self.bounds is None:
@@ -186,12 +298,36 @@ class PMPProblem:
             return ControlLaw(u_free, u_free, inf, -inf, np.zeros(u_free.shape, bool))
         up = self.bounds.upper(v)
         lo = self.bounds.lower(v)
+        nu = G = infeasible = None
+        if self.base_bounds is not None:
+            if base is None:
+                raise InvalidValueError(
+                    "base", None, "the base force's rows (PMPProblem.base_rows) with the base bound"
+                )
+            sol = minimise_on_slab(
+                u_free, lo, up, np.diag(self._R), base.G[0], base.c[0], base.lower[0], base.upper[0]
+            )
+            u_free, nu, G, infeasible = sol.shifted, sol.nu[None], base.G, sol.infeasible
         if self.sharpness is None:
             u = np.clip(u_free, lo, up)
         else:
             u = smooth_clip(u_free, lo, up, self.sharpness)
         sat = (u_free > up) | (u_free < lo)
-        return ControlLaw(u, u_free, up, lo, sat)
+        return ControlLaw(u, u_free, up, lo, sat, nu, G, infeasible)
+
+    def control_callback(self, t: np.ndarray, p2: np.ndarray, out: list[ControlLaw]):
+        """The ``control`` argument of :meth:`ReducedDynamics.evaluate` for this law.
+
+        It evaluates :meth:`control` (with the base rows when the base bound is a
+        constraint) and appends the law to ``out``.
+        """
+
+        def control(Z, tau0, v_nr, base=None):
+            rows = None if base is None else self.base_rows(t, Z, tau0, base)
+            out.append(self.control(Z, p2, v_nr, rows))
+            return out[-1].u
+
+        return control
 
     # ------------------------------------------------------------------- ODE
     def _split(self, y: np.ndarray):
@@ -201,14 +337,18 @@ class PMPProblem:
     def _evaluate(self, t: np.ndarray, y: np.ndarray, reuse=None, reuse_mass=None):
         q, v, p1, p2 = self._split(y)
         law: list[ControlLaw] = []
-
-        def control(Z, tau0, v_nr):
-            law.append(self.control(Z, p2, v_nr))
-            return law[0].u
-
         kw = {} if reuse_mass is None else {"reuse_mass": reuse_mass}
+        if self.base_bounds is not None:
+            kw["base_rows"] = True
         ev = self.dynamics.evaluate(
-            t, q, v, None, derivatives=True, control=control, reuse=reuse, **kw
+            t,
+            q,
+            v,
+            None,
+            derivatives=True,
+            control=self.control_callback(t, p2, law),
+            reuse=reuse,
+            **kw,
         )
         return q, v, p1, p2, ev, law[0]
 
@@ -216,10 +356,17 @@ class PMPProblem:
         dp1 = -(self._W1 @ q) - np.einsum("kji,jk->ik", ev.da_dq, p2)
         dp2 = -(self._W2 @ v) - p1 - np.einsum("kji,jk->ik", ev.da_dv, p2)
         if self.bounds is not None and self.bound_sensitivity:
-            # total derivative of H*: −(∂u*/∂v)ᵀ ∂H/∂u with ∂u*/∂v = −K₂ on active bounds
+            # total derivative of H*: −(∂u*/∂v)ᵀ ∂H/∂u with ∂u*/∂v = −K₂ on active bounds;
+            # with the base slab, ∂H/∂u + Gᵀν = −μ (the box multipliers, module doc)
             g = self._R @ law.u + np.einsum("kji,jk->ik", ev.Z, p2)
+            if law.nu is not None:
+                g = g + np.einsum("bin,bn->in", law.G, law.nu)
             dudv = self._dudv(law)
             dp2 = dp2 - dudv * g
+        if law.nu is not None:
+            # −(∂F_b/∂x)ᵀ ν: the mixed constraint's term (exactly zero where ν = 0)
+            dp1 = dp1 - np.einsum("kbi,bk->ik", ev.dfb_dq, law.nu)
+            dp2 = dp2 - np.einsum("kbi,bk->ik", ev.dfb_dv, law.nu)
         return np.concatenate([v, ev.a, dp1, dp2])
 
     def _dudv(self, law: ControlLaw) -> np.ndarray:
@@ -331,6 +478,7 @@ class PMPProblem:
             final_time=self.final_time,
             bound_sensitivity=self.bound_sensitivity,
             sharpness=self.sharpness,
+            base_bounds=self.base_bounds,
         )
         args.update(changes)
         other = PMPProblem(**args)
@@ -363,8 +511,10 @@ def build_problem(
     bounds
         Apply the arm's DC-motor bounds (False: the unconstrained problem).
     **options
-        ``bound_sensitivity`` (default: the task's ``[solver]`` setting) and
-        ``sharpness`` of :class:`PMPProblem`.
+        ``bound_sensitivity`` and ``base_constraint`` (defaults: the task's
+        ``[solver]`` settings; one of :data:`BASE_CONSTRAINTS`, ``"pmp"`` makes
+        the base drive's bound a constraint of the problem when the task gives
+        one) and ``sharpness`` of :class:`PMPProblem`.
     """
     motion = task.base_motion
     tf = task.final_time if final_time is None else float(final_time)
@@ -374,6 +524,10 @@ def build_problem(
         dynamics = ReducedDynamics(task.robot, motion, payload=payload)
     else:
         dynamics = task.dynamics(task.robot, motion, float(payload))
+    rule = options.pop("base_constraint", task.solver.base_constraint)
+    if rule not in BASE_CONSTRAINTS:
+        raise InvalidValueError("base_constraint", rule, f"one of {list(BASE_CONSTRAINTS)}")
+    base_bounds = task.base_actuators if bounds and rule == "pmp" else None
     return PMPProblem(
         dynamics,
         task.actuators if bounds else None,
@@ -384,6 +538,7 @@ def build_problem(
         task.xf,
         tf,
         bound_sensitivity=options.pop("bound_sensitivity", task.solver.bound_sensitivity),
+        base_bounds=base_bounds,
         **options,
     )
 
