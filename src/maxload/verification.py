@@ -35,7 +35,7 @@ from scipy.interpolate import PPoly
 
 from maxload.dynamics import _index_slice, _solve
 from maxload.indirect.bvp import TPBVPResult, solution_control
-from maxload.indirect.control import control_law_on
+from maxload.indirect.control import point_control
 from maxload.indirect.pmp import PMPProblem, build_problem
 
 if TYPE_CHECKING:
@@ -168,16 +168,11 @@ def open_loop_control(task, problem: PMPProblem, result: TPBVPResult) -> Callabl
 
     With the base drive's bound a constraint of the problem (``base_constraint =
     "pmp"``), the control is the law's minimiser over the torque box and the
-    base-drive slab at t (:func:`~maxload.indirect.control.control_law_on`, one node).
+    base-drive slab at t (:func:`~maxload.indirect.control.point_control`).
     """
     m = problem.m
     if problem.base_constrained:
-        y_of = result.raw.sol
-
-        def constrained(t: float, base: tuple) -> np.ndarray:
-            return control_law_on(problem, np.array([t]), y_of(np.array([t]))).u[:, 0]
-
-        return constrained
+        return point_control(problem, interpolant_at(result.raw.sol))
     robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     crba = pin.crba

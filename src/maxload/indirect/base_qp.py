@@ -146,4 +146,60 @@ def minimise_on_slab(
     return SlabSolution(u=u, shifted=shifted, nu=nu, infeasible=infeasible)
 
 
-__all__ = ["SlabSolution", "minimise_on_slab"]
+def minimise_on_slab_at(
+    u_free: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    r: np.ndarray,
+    g: np.ndarray,
+    c: float,
+    f_lower: float,
+    f_upper: float,
+) -> np.ndarray:
+    """:func:`minimise_on_slab` at one node, (m,) arrays and scalars → u (m,) [N·m].
+
+    The same minimiser by the same rule (breakpoints, the bracketing segment,
+    linear interpolation), written for one node: the open-loop replay calls it
+    thousands of times, where the vectorised version's array overhead would dominate.
+    """
+    u0 = np.minimum(np.maximum(u_free, lower), upper)
+    phi0 = c + float(g @ u0)
+    if f_lower <= phi0 <= f_upper:
+        return u0
+    is_up = phi0 > f_upper
+    target = f_upper if is_up else f_lower
+    nz = g != 0.0
+    gr = g / r
+    safe = np.where(nz, g, 1.0)
+    b = np.concatenate(
+        [
+            np.where(nz, (u_free - lower) * r / safe, 0.0),
+            np.where(nz, (u_free - upper) * r / safe, 0.0),
+            [0.0],
+        ]
+    )
+    b.sort()
+    U = np.minimum(np.maximum(u_free[None] - b[:, None] * gr[None], lower[None]), upper[None])
+    phi = c + U @ g
+    if is_up:
+        hit = np.nonzero(phi <= target)[0]
+        if hit.size == 0:
+            nu = b[-1]
+        else:
+            k = int(hit[0])
+            j = max(k - 1, 0)
+            d = phi[j] - phi[k]
+            nu = b[k] + ((target - phi[k]) / d if d != 0.0 else 0.0) * (b[j] - b[k])
+    else:
+        hit = np.nonzero(phi >= target)[0]
+        if hit.size == 0:
+            nu = b[0]
+        else:
+            k = int(hit[-1])
+            j = min(k + 1, b.size - 1)
+            d = phi[j] - phi[k]
+            nu = b[k] + ((target - phi[k]) / d if d != 0.0 else 0.0) * (b[j] - b[k])
+    return np.minimum(np.maximum(u_free - nu * gr, lower), upper)
+
+
+__all__ = ["SlabSolution", "minimise_on_slab", "minimise_on_slab_at"]

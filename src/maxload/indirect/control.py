@@ -7,7 +7,8 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from maxload.dynamics import _index_slice
+from maxload.dynamics import _index_slice, _solve
+from maxload.indirect.base_qp import minimise_on_slab_at
 from maxload.indirect.pmp import ControlLaw, PMPProblem, build_problem
 from maxload.trajectory import Trajectory
 
@@ -63,6 +64,56 @@ def _control_on(problem: PMPProblem, sol: Callable, t: np.ndarray) -> np.ndarray
     return problem.control(np.linalg.inv(Mnn), y[3 * m :], y[m : 2 * m]).u
 
 
+def point_control(problem: PMPProblem, sol: Callable) -> Callable[[float, tuple], np.ndarray]:
+    """The torque u(t, base) (m,) [N·m] of a constrained problem on ``sol(t) -> y``, one time.
+
+    For the open-loop replay of a solution whose base-drive bound is a constraint of
+    the problem (:attr:`PMPProblem.base_constrained`): q, v, p₂ from ``sol`` at t,
+    ``base = (q_r, v_r, a_r)`` the base motion at t; M by CRBA and the base rows
+    ``τ0 = RNEA(q, v, [a_r, 0])``, then ``G = M_bn M_nn⁻¹``, ``c = τ0_b − G τ0_n``,
+    ``U_f = −R⁻¹ M_nn⁻¹ p₂`` and the node's minimiser over box and slab
+    (:func:`~maxload.indirect.base_qp.minimise_on_slab_at`).  The numbers of
+    :func:`control_law_on` to rounding, at a fraction of its per-call cost.
+    """
+    m = problem.m
+    robot = problem.dynamics.robot
+    model, data = robot.model, robot.data
+    crba, rnea = pin.crba, pin.rnea
+    bq, aq, bv, av = (
+        _index_slice(i) for i in (robot.base_q, robot.arm_q, robot.base_v, robot.arm_v)
+    )
+    q = np.zeros(robot.nq)
+    v = np.zeros(robot.nv)
+    a = np.zeros(robot.nv)
+    rhs = np.empty((m, 2))
+    r = np.diag(problem._R).copy()
+    bounds, base_bounds = problem.bounds, problem.base_bounds
+    k1, k2 = bounds.k1, bounds.k2
+    bk1, bk2 = float(base_bounds.k1[0]), float(base_bounds.k2[0])
+
+    def control(t: float, base: tuple) -> np.ndarray:
+        y = np.asarray(sol(t), dtype=float)
+        q[bq], q[aq] = base[0], y[:m]
+        v[bv], v[av] = base[1], y[m : 2 * m]
+        a[bv] = base[2]
+        tau0 = rnea(model, data, q, v, a)
+        M = crba(model, data, q)  # the Python binding returns M whole
+        Mnn = M[av, av]
+        rhs[:, 0] = y[3 * m :]
+        rhs[:, 1] = M[av, bv][:, 0]
+        sol_z = _solve(Mnn, rhs)
+        u_free = -sol_z[:, 0] / r
+        g = sol_z[:, 1]  # Gᵀ = M_nn⁻¹ M_nb (M symmetric)
+        c = float(tau0[bv][0] - g @ tau0[av])
+        vel = y[m : 2 * m]
+        vb = float(np.atleast_1d(base[1])[0])
+        return minimise_on_slab_at(
+            u_free, -k1 - k2 * vel, k1 - k2 * vel, r, g, c, -bk1 - bk2 * vb, bk1 - bk2 * vb
+        )
+
+    return control
+
+
 def control_law_on(problem: PMPProblem, t: np.ndarray, y: np.ndarray) -> ControlLaw:
     """The control law at N nodes (t (N,) [s], y (4m, N) in solver scaling), with its
     multipliers: the box saturation and, with the base bound, ν and G.
@@ -116,4 +167,4 @@ def solution_cost(problem: PMPProblem, res) -> float:
     return float(np.sum(h * (L[: n - 1] + 4.0 * L[n:] + L[1:n]) / 6.0))
 
 
-__all__ = ["control_law_on", "solution_control", "solution_cost"]
+__all__ = ["control_law_on", "point_control", "solution_control", "solution_cost"]
