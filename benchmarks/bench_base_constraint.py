@@ -18,7 +18,6 @@ in pass/fail tests.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 import time
@@ -27,13 +26,14 @@ import numpy as np
 
 import maxload
 from maxload.search.proofs import base_bound_ratio
+from maxload.task import with_base_constraint
 
 RULES = ("pmp", "post-check")
 
 
 def with_rule(task, rule: str):
     """The task with ``[solver] base_constraint = rule``."""
-    return dataclasses.replace(task, solver=dataclasses.replace(task.solver, base_constraint=rule))
+    return with_base_constraint(task, rule)
 
 
 def run(name: str, rule: str) -> tuple[dict, object]:

@@ -28,6 +28,7 @@ import maxload
 from maxload.base_motion import DifferentialDrive, QuinticTrack, quintic
 from maxload.indirect.bvp import TPBVPResult, solve_tpbvp
 from maxload.indirect.pmp import build_problem
+from maxload.task import with_base_constraint
 from maxload.verification import (
     BOUND_TOLERANCE,
     FINAL_ERROR_TOLERANCE,
@@ -38,6 +39,14 @@ from maxload.verification import (
     open_loop_rhs,
     verify,
 )
+
+
+def paper_task(name: str):
+    """The bundled task under the paper's base-drive rule: the TPBVP ignores the base
+    drive and the search checks it (``base_constraint = "post-check"``, §5.2), so the
+    figures reproduced here stay those of the paper's method."""
+    return with_base_constraint(maxload.load_task(name), "post-check")
+
 
 #: Largest admissible |old − new| of a Verification field [same units as the field].
 AGREEMENT = 1e-9
@@ -226,7 +235,7 @@ def main() -> None:
     print("agreement of the Verification fields, |old − new| (must be ≤ 1e-9):")
     worst = 0.0
     for name, payload in CASES:
-        task = maxload.load_task(name)
+        task = paper_task(name)
         r = solve_tpbvp(task, payload)
         d = differences(old_verify(r, task), verify(r, task))
         worst = max(worst, *d.values())
@@ -235,7 +244,7 @@ def main() -> None:
 
     print(f"\nmedians of {args.repeats}, old and new interleaved:")
     for name, payload in (("wheeled-2link", 20.0), ("puma-track", 10.0)):
-        task = maxload.load_task(name)
+        task = paper_task(name)
         r = solve_tpbvp(task, payload)
         times: dict[str, list[float]] = {"old": [], "new": []}
         for _ in range(args.repeats):  # interleaved: the machine is shared and noisy

@@ -36,7 +36,15 @@ from closed_form_case1 import ClosedFormCase1, closed_form_task  # noqa: E402
 import maxload  # noqa: E402
 from maxload.indirect.bvp import solve_tpbvp  # noqa: E402
 from maxload.indirect.pmp import build_problem  # noqa: E402
-from maxload.task import task_from_dict  # noqa: E402
+from maxload.task import task_from_dict, with_base_constraint  # noqa: E402
+
+
+def paper_task(name: str):
+    """The bundled task under the paper's base-drive rule: the TPBVP ignores the base
+    drive and the search checks it (``base_constraint = "post-check"``, §5.2), so the
+    figures reproduced here stay those of the paper's method."""
+    return with_base_constraint(maxload.load_task(name), "post-check")
+
 
 #: Development log: each optimisation with the Case 1 / Case 2 payloads before and after
 #: (measured with the full searches when the change was made; not re-run by this script).
@@ -425,7 +433,7 @@ def session_ab(repeats: int) -> list[str]:
     # 1. divergence stop (status 6) against solve_bvp refining until max_nodes
     off = _setting(bvp, "DIVERGENCE_RESIDUAL", math.inf)
     for name in ("wheeled-2link", "puma-track"):
-        task = maxload.load_task(name)
+        task = paper_task(name)
         for what, kw in (
             ("plain Fig. 1", {"robust": False, "certify": False}),
             ("robust", {"certify": False}),
@@ -438,7 +446,7 @@ def session_ab(repeats: int) -> list[str]:
             row("stop diverging runs (status 6)", name, what, res, "off", "on", payload)
     # 1b. the end-game split against solve_bvp's one node per bad interval
     for name in ("wheeled-2link", "puma-track"):
-        task = maxload.load_task(name)
+        task = paper_task(name)
         for what, kw in (
             ("plain Fig. 1", {"robust": False, "certify": False}),
             ("robust", {"certify": False}),
@@ -458,7 +466,7 @@ def session_ab(repeats: int) -> list[str]:
                 payload,
             )
     res = ab_variants(
-        lambda: solve_tpbvp(maxload.load_task("wheeled-2link"), 10.0),
+        lambda: solve_tpbvp(paper_task("wheeled-2link"), 10.0),
         {"off": _setting(bvp, "TAIL_INTERVALS", 0), "on": _nothing},
         repeats,
     )
@@ -472,7 +480,7 @@ def session_ab(repeats: int) -> list[str]:
         nodes,
     )
     # 2. cold-start mesh: 41 → 21 nodes
-    case1 = maxload.load_task("wheeled-2link")
+    case1 = paper_task("wheeled-2link")
     for mp in (10.0, 23.875):
         res = ab_variants(
             lambda mp=mp: solve_tpbvp(case1, mp),
@@ -490,7 +498,7 @@ def session_ab(repeats: int) -> list[str]:
         )
     # 3. warm starts coarsened to 30 nodes instead of 60
     for name in ("wheeled-2link", "puma-track"):
-        task = maxload.load_task(name)
+        task = paper_task(name)
         t60 = dataclasses.replace(task, solver=dataclasses.replace(task.solver, warm_nodes=60))
         holder = types.SimpleNamespace(task=task)
         res = ab_variants(
@@ -510,7 +518,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     rep = 1 if args.quick else args.repeats
 
-    case1 = maxload.load_task("wheeled-2link")
+    case1 = paper_task("wheeled-2link")
     closed = closed_form_task(case1)
     _ = ClosedFormCase1(case1.base_motion, 0.0).fns  # build (sympy) outside the timings
     rows = {}
@@ -522,14 +530,14 @@ def main(argv: list[str] | None = None) -> int:
 
     searches = {}  # (task label, variant) -> stats
     if not args.quick:
-        strong = maxload.load_task("wheeled-3link-strong")
+        strong = paper_task("wheeled-3link-strong")
         for label, options in SEARCH_VARIANTS:
             searches["wheeled-2link", label] = search_stats(case1, rep, **options)
             searches["wheeled-2link, closed-form model", label] = search_stats(
                 closed, rep, **options
             )
             searches["puma-track", label] = search_stats(
-                maxload.load_task("puma-track"), max(1, rep // 2), **options
+                paper_task("puma-track"), max(1, rep // 2), **options
             )
             # the strong arm's robust search takes ~1 min: one run
             searches["wheeled-3link-strong", label] = search_stats(strong, 1, **options)
@@ -539,7 +547,7 @@ def main(argv: list[str] | None = None) -> int:
         from maxload.direct.nlp import max_payload_direct
 
         for name in ("wheeled-2link", "puma-track"):
-            task = maxload.load_task(name)
+            task = paper_task(name)
             t_ind, r_ind = median_time(
                 lambda task=task: maxload.max_payload(task, certify=False), 1
             )
@@ -548,7 +556,7 @@ def main(argv: list[str] | None = None) -> int:
 
     scaling = {}
     with tempfile.TemporaryDirectory() as tmp:
-        tasks = {"wheeled-2link": case1, "puma-track": maxload.load_task("puma-track")}
+        tasks = {"wheeled-2link": case1, "puma-track": paper_task("puma-track")}
         tasks.update(mounted_tasks(Path(tmp)))
         for name, task in tasks.items():
             scaling[name] = {"m": task.m, **solve_stats(task, 2.0, rep)}

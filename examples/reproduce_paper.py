@@ -30,7 +30,15 @@ import scipy
 import maxload
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.model.robot import urdf_directory
-from maxload.task import task_from_dict
+from maxload.task import task_from_dict, with_base_constraint
+
+
+def paper_task(name: str):
+    """The bundled task under the paper's base-drive rule: the TPBVP ignores the base
+    drive and the search checks it (``base_constraint = "post-check"``, §5.2), so the
+    figures reproduced here stay those of the paper's method."""
+    return with_base_constraint(maxload.load_task(name), "post-check")
+
 
 # The paper's reported figures: references to compare with, never inputs.
 PAPER = {
@@ -67,7 +75,7 @@ def rod_reading_task() -> maxload.Task:
     )
     tmp = Path(tempfile.mkdtemp()) / "wheeled_2link_rod.urdf"
     tmp.write_text(xml)
-    doc = maxload.load_task("wheeled-2link").document
+    doc = paper_task("wheeled-2link").document
     doc = dict(doc)
     doc["robot"] = {
         "urdf": str(tmp),
@@ -80,7 +88,7 @@ def rod_reading_task() -> maxload.Task:
 
 
 def single_link_section() -> list[str]:
-    task = maxload.load_task("single-link")
+    task = paper_task("single-link")
     i_link, u_max, dth = 1.0 / 3.0, 10.0, math.pi / 2
     tf = task.final_time
     closed = u_max * tf**2 / (4 * dth) - i_link
@@ -130,7 +138,7 @@ def direct_section(runs: dict) -> list[str]:
         "|---|---|---|---|---|---|---|",
     ]
     for name in ("wheeled-2link", "puma-track"):
-        task = maxload.load_task(name)
+        task = paper_task(name)
         ind = runs[name]["result"]
         cells = []
         last = None
@@ -230,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     lines += single_link_section()
     if not args.quick:
-        case1 = maxload.load_task("wheeled-2link")
+        case1 = paper_task("wheeled-2link")
         th = case1.base_motion.final_heading
         t0 = time.perf_counter()
         cold = solve_tpbvp(case1, 10.0)
@@ -238,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         warm = solve_tpbvp(case1, 10.5, guess=cold)
         t_warm = time.perf_counter() - t0
-        runs = {name: run_search(maxload.load_task(name)) for name in PAPER}
+        runs = {name: run_search(paper_task(name)) for name in PAPER}
         rod = rod_reading_task()
         rod_run = run_search(rod)
         lines += [
@@ -249,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
             "|---|---|---|---|---|---|---|---|",
         ]
         for name, run in runs.items():
-            lines += case_rows(name, maxload.load_task(name), run)
+            lines += case_rows(name, paper_task(name), run)
         lines += case_rows("wheeled-2link, I₁ as m L²/3 about the joint", rod, rod_run)
         lines += [
             "",

@@ -29,6 +29,15 @@ import pinocchio as pin
 import scipy
 
 import maxload
+from maxload.task import with_base_constraint
+
+
+def paper_task(name: str):
+    """The bundled task under the paper's base-drive rule: the TPBVP ignores the base
+    drive and the search checks it (``base_constraint = "post-check"``, §5.2), so the
+    figures reproduced here stay those of the paper's method."""
+    return with_base_constraint(maxload.load_task(name), "post-check")
+
 
 DEFAULT_TASKS = ("wheeled-3link-strong", "wheeled-2link", "puma-track")
 
@@ -84,7 +93,7 @@ def comparison(tasks: list[str], accuracy: float | None = None) -> list[str]:
     ]
     notes = []
     for name in tasks:
-        task = maxload.load_task(name)
+        task = paper_task(name)
         runs = [(label, run(task, options, accuracy)) for label, options in SEARCHES]
         direct = runs[1][1]["result"].direct_payload
         lines += [row(name, label, out, direct) for label, out in runs]

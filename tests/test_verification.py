@@ -11,6 +11,7 @@ import maxload
 from maxload.base_motion.paths import _cubic_at, quintic
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.indirect.pmp import build_problem
+from maxload.task import with_base_constraint
 from maxload.verification import (
     FINAL_ERROR_TOLERANCE,
     VERIFY_ATOL,
@@ -94,7 +95,8 @@ def _reference_rhs(task, result):
 
 @pytest.fixture(scope="module", params=[("wheeled-2link", 20.0), ("puma-track", 10.0)])
 def solved(request):
-    task = maxload.load_task(request.param[0])
+    # Eq. 32's clip on the replay (the base bound inside the PMP: test_base_constraint.py)
+    task = with_base_constraint(maxload.load_task(request.param[0]), "post-check")
     return task, solve_tpbvp(task, request.param[1])
 
 

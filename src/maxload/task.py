@@ -515,6 +515,24 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
         raise TaskError("base_motion", str(exc), bt.source) from None
 
 
+def with_base_constraint(task: Task, rule: str) -> Task:
+    """A copy of ``task`` whose base-drive bound follows ``rule`` (:data:`BASE_CONSTRAINTS`).
+
+    ``with_base_constraint(task, "post-check")`` is the paper's rule (§5.2: the TPBVP
+    ignores the base drive, the search checks it), which the reproduction of the
+    paper's figures requests explicitly; ``"pmp"`` (the default) bounds the base
+    force inside the minimum principle.
+
+    Raises
+    ------
+    InvalidValueError
+        ``rule`` is not one of :data:`BASE_CONSTRAINTS`.
+    """
+    if rule not in BASE_CONSTRAINTS:
+        raise InvalidValueError("base_constraint", rule, f"one of {list(BASE_CONSTRAINTS)}")
+    return replace(task, solver=replace(task.solver, base_constraint=rule))
+
+
 def task_at(task: Task, final_time: float) -> Task:
     """The task itself, or a copy re-timed to ``final_time`` [s] when that differs.
 

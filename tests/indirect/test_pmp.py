@@ -38,7 +38,12 @@ def rel_err(a, b, floor: float = 0.0) -> float:
 
 @pytest.fixture(scope="module")
 def problems() -> dict[str, PMPProblem]:
-    return {name: build_problem(load_task(name), payload=3.0) for name in TASKS}
+    # Eq. 32's box clip: puma-track's base drive checked after solving (the paper's rule;
+    # the base bound inside the PMP is tested in test_base_constraint.py)
+    return {
+        name: build_problem(load_task(name), payload=3.0, base_constraint="post-check")
+        for name in TASKS
+    }
 
 
 # ------------------------------------------------------------ independent pieces

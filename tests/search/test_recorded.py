@@ -18,6 +18,7 @@ import pytest
 
 import maxload
 from maxload.search.payload import max_payload
+from maxload.task import with_base_constraint
 
 RECORDED = json.loads(
     (Path(__file__).resolve().parents[1] / "data" / "recorded_searches.json").read_text()
@@ -71,7 +72,9 @@ def _same(a: float | None, b: float | None) -> bool:
 @pytest.mark.parametrize(("name", "rule"), _cases())
 def test_search_matches_the_recording(name: str, rule: str) -> None:
     expected = RECORDED[f"{name}/{rule}"]
-    res = max_payload(maxload.load_task(name), **RULES[rule])
+    # recorded under the paper's base-drive rule (checked after solving)
+    task = with_base_constraint(maxload.load_task(name), "post-check")
+    res = max_payload(task, **RULES[rule])
     got = [(p.value, str(p.outcome)) for p in res.history]
     want = [(float(v), o) for v, o in expected["probes"]]
     assert [o for _, o in got] == [o for _, o in want], got

@@ -49,6 +49,7 @@ from maxload.search.payload import (
     infeasibility_proof,
     max_payload,
 )
+from maxload.task import with_base_constraint
 
 #: Plain Fig. 1 results of the paper's cases (tests/test_search.py, REPRODUCTION.md) [kg].
 PLAIN_CASE1 = 23.875
@@ -140,7 +141,8 @@ def test_case1_does_not_drop() -> None:
 
 
 def test_case2_gap_is_the_base_drive() -> None:
-    task = maxload.load_task("puma-track")
+    # the paper's rule: the base drive is checked after solving, not bounded in the PMP
+    task = with_base_constraint(maxload.load_task("puma-track"), "post-check")
     res = max_payload(task, certify=True)
     assert res.success and res.payload >= PLAIN_CASE2 - 1e-9
     assert res.verification.passed
@@ -289,7 +291,8 @@ def test_direct_bracketing_walks_down_on_case2() -> None:
     The search walks down Fig. 1's grid from the direct limit in doubling steps while the
     probes converge and fail the base-drive check, then bisects: the plain result again.
     """
-    res = max_payload(maxload.load_task("puma-track"), bracketing="direct", certify=False)
+    task = with_base_constraint(maxload.load_task("puma-track"), "post-check")
+    res = max_payload(task, bracketing="direct", certify=False)
     assert res.success and res.payload == PLAIN_CASE2 and res.verification.passed
     first = res.history[0]
     assert first.outcome == BASE_OVER and first.value > 18.0

@@ -16,6 +16,7 @@ import pytest
 import maxload
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.search.payload import evaluate_probe, max_payload, min_time
+from maxload.task import with_base_constraint
 from maxload.verification import verify
 
 # single link: uniform rod m = 1 kg, L = 1 m, I_joint = 1/3 kg m^2, |u| <= 10 N m, quarter turn
@@ -88,7 +89,8 @@ def test_case1_history_follows_fig1(case1, case1_result) -> None:
 
 @pytest.mark.parametrize("name", ["puma-track", "puma-track-w005"])
 def test_case2_end_to_end_limited_by_the_base_drive(name) -> None:
-    task = maxload.load_task(name)
+    # the paper's rule: the base drive is checked after solving, not bounded in the PMP
+    task = with_base_constraint(maxload.load_task(name), "post-check")
     res = max_payload(task, certify=False)
     assert res.success and res.verification.passed
     # above the bracket the base drive is what runs out (the paper's Fig. 12(d) reading)

@@ -67,10 +67,13 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
 
     The min-cost direct NLP at ``payload`` (``maxload.direct.solve_min_cost``,
     whose multipliers give costate estimates) when the package has it and the
-    task does not bound the base drive (the NLP would bound it, the TPBVP does
-    not: on puma-track its guess at the direct limit does not converge, where
-    the max-payload NLP's converges and fails the base-drive check), else the
-    max-payload NLP capped at ``payload`` (:meth:`DirectLimit.at`).  Either
+    NLP and the TPBVP are the same problem: the task does not bound the base
+    drive, or bounds it inside the TPBVP (``base_constraint = "pmp"``).  Under
+    the paper's post-check the NLP would bound it and the TPBVP not (on
+    puma-track its guess at the direct limit does not converge, where the
+    max-payload NLP's converges and fails the base-drive check); then, and when
+    the min-cost NLP fails, the max-payload NLP capped at ``payload``
+    (:meth:`DirectLimit.at`).  Either
     offers ``tpbvp_guess(problem)``.  None without a direct method (``direct``
     None) or when the NLP found no solution at ``payload``.
 
@@ -84,9 +87,10 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     if direct is None:
         return None
     solver = getattr(direct_method, MIN_COST_SOLVER, None)
-    # the min-cost NLP bounds the base drive, which the TPBVP does not: with a base
-    # bound the two are different problems and its costates are no guess for the TPBVP
-    if solver is not None and task.base_actuators is None:
+    # the min-cost NLP bounds the base drive; under the post-check the TPBVP does not, so
+    # the two are different problems and its costates are no guess for the TPBVP
+    same = task.base_actuators is None or task.solver.base_constraint == "pmp"
+    if solver is not None and same:
         res = solver(task, payload)
         if getattr(res, "success", False):
             return res
