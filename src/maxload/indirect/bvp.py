@@ -539,15 +539,9 @@ def package_result(
     q, v, p1, p2 = y[:m], y[m : 2 * m], y[2 * m : 3 * m], y[3 * m :]
     ev_law: list = []
     rows = {"base_rows": True} if problem.base_constrained else {}
+    law_fn = problem.control_callback(t, p2, ev_law)
     ev = problem.dynamics.evaluate(
-        t,
-        q,
-        v,
-        None,
-        derivatives=False,
-        base_force=True,
-        control=problem.control_callback(t, p2, ev_law),
-        **rows,
+        t, q, v, None, derivatives=False, base_force=True, control=law_fn, **rows
     )
     law = ev_law[0]
     fe = final_state_error(problem, y[:, -1], task.accuracy.Wp, task.accuracy.Wv)
