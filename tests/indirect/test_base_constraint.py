@@ -195,7 +195,7 @@ def test_slider_minimiser_is_the_clip_to_the_effective_bounds(slider) -> None:
 
 def test_slider_payload_and_switch_match_the_closed_form(slider, slider_optimum) -> None:
     """Below m_p* the constrained TPBVP converges, verifies and rides the bounds; above it,
-    not; the switch of the torque sits at t_s.  The paper's rule loses ~20 % here."""
+    not; the switch of the torque sits at t_s."""
     ts, m_star = slider_optimum
     assert 4.9 < m_star < 5.0 and 1.0 < ts < 1.1  # the data put both bounds in play
     below, above = 0.995 * m_star, 1.01 * m_star
@@ -214,13 +214,6 @@ def test_slider_payload_and_switch_match_the_closed_form(slider, slider_optimum)
     riding = np.minimum(np.abs(u - up), np.abs(u - lo)) < 1e-3 * U
     assert riding.mean() > 0.8  # near the limit the torque rides its effective bound
     assert not solve_tpbvp(slider, above, guess=sol).success
-    # the post-check rule, warm-started the same way, converges at m_p* − 0.5 % but its
-    # motion (optimal for R without the base bound) leaves the base bound
-    paper = with_base_constraint(slider, "post-check")
-    g = None
-    for mp in (3.0, 4.5, below):
-        g = solve_tpbvp(paper, mp, guess=g)
-    assert not g.success or base_bound_ratio(paper, g) > 1.01
 
 
 @pytest.mark.skipif(os.environ.get(SLOW_ENV) != "1", reason=f"slow search: set {SLOW_ENV}=1")
@@ -229,10 +222,13 @@ def test_slider_search_finds_the_closed_form(slider, slider_optimum) -> None:
     res = maxload.max_payload(slider, robust=False, certify=False)
     assert res.success and res.verification.passed
     assert m_star * (1 - 5e-3) <= res.payload <= m_star
+    # the paper's rule: the motion optimal for R alone leaves the base bound far below m_p*
     paper = maxload.max_payload(
         with_base_constraint(slider, "post-check"), robust=False, certify=False
     )
-    assert paper.payload < 0.85 * m_star
+    assert paper.success and paper.payload < 0.85 * m_star
+    above = [p for p in paper.history if not p.feasible and p.value == paper.bracket[1]]
+    assert above and above[-1].outcome == "base drive over its bound"
 
 
 # --------------------------------------------------------- puma-track: the QP's KKT

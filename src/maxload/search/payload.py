@@ -515,11 +515,19 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
         text = (
             f"gap {gap:.3g} kg ({100 * rel:.1f} %) to the direct limit {direct.payload:.4g} kg: "
             f"every probe above {payload:.4g} kg ({len(above)}, {resumed} of them resumed from "
-            "the direct solution) converged and failed only the base-drive check. The base "
-            "drive is a path constraint of the direct NLP but only a post-check of the TPBVP, "
-            "whose penalty-optimal motion does not keep the base force within its bound; more "
-            "solver effort cannot close this gap"
+            "the direct solution) converged and failed only the base-drive check. "
         )
+        if direct.task.solver.base_constraint == "pmp":
+            text += (
+                "The base bound is a constraint of the TPBVP, but along these motions some "
+                "states admit no torque that keeps the base force within it"
+            )
+        else:
+            text += (
+                "The base drive is a path constraint of the direct NLP but only a post-check "
+                "of the TPBVP, whose penalty-optimal motion does not keep the base force "
+                "within its bound; more solver effort cannot close this gap"
+            )
     elif above and outcomes <= set(UNPROVEN):
         cause = "solver"
         n_retries = sum(p.retries for p in above)
