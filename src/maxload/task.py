@@ -86,6 +86,9 @@ MAX_NAME_LENGTH = 100
 MAX_DESCRIPTION_LENGTH = 2000
 #: Largest actuator constant or weight [N·m, N·m·s/rad, rad/s, 1].
 MAX_CONSTANT = 1e12
+#: Rules for the base drive's bound (``[solver] base_constraint``): a constraint of the
+#: minimum principle, or the paper's check after solving.
+BASE_CONSTRAINTS = ("pmp", "post-check")
 _TOP_KEYS = {
     "name",
     "description",
@@ -164,6 +167,13 @@ class SolverSettings:
         Largest mesh.
     bound_sensitivity : bool
         Costate equation with the active-bound term (see :mod:`maxload.indirect.pmp`).
+    base_constraint : str
+        How the base drive's bound (``[base_actuators]``) is treated, one of
+        :data:`BASE_CONSTRAINTS`: ``"pmp"`` (the default) makes it a mixed
+        control–state constraint of the minimum principle, so the TPBVP's optimum
+        keeps the base force within its bound; ``"post-check"`` is the paper's rule:
+        the TPBVP ignores it and the search rejects a solution whose base force
+        leaves it (see :mod:`maxload.indirect.pmp`).
     warm_nodes : int
         Warm starts are coarsened to at most this many nodes.  30 by default:
         solve_bvp refines a coarse guess where it needs to, and a fine one costs
@@ -176,6 +186,7 @@ class SolverSettings:
     max_nodes: int = 1_000
     bound_sensitivity: bool = True
     warm_nodes: int = 30
+    base_constraint: str = "pmp"
 
 
 @dataclass
@@ -452,7 +463,13 @@ def task_from_dict(
         max_nodes=sv.integer("max_nodes", ds.max_nodes, minimum=10),
         bound_sensitivity=sv.boolean("bound_sensitivity", ds.bound_sensitivity),
         warm_nodes=sv.integer("warm_nodes", ds.warm_nodes, minimum=10),
+        base_constraint=sv.string("base_constraint", ds.base_constraint),
     )
+    if solver.base_constraint not in BASE_CONSTRAINTS:
+        raise sv.err(
+            "base_constraint",
+            f"expected one of {list(BASE_CONSTRAINTS)}, got {solver.base_constraint!r}",
+        )
     return Task(
         name=name,
         description=description,
@@ -524,6 +541,24 @@ def _base_motion(bt: TableReader | None, robot: Robot, final_time: float) -> Bas
 def limit_settings(task: Task) -> LimitSettings:
     """The task's joint limits and their treatment (the URDF's, checked, when not given)."""
     return task.limits if task.limits is not None else LimitSettings.of_robot(task.robot)
+
+
+def with_base_constraint(task: Task, rule: str) -> Task:
+    """A copy of ``task`` whose base-drive bound follows ``rule`` (:data:`BASE_CONSTRAINTS`).
+
+    ``with_base_constraint(task, "post-check")`` is the paper's rule (§5.2: the TPBVP
+    ignores the base drive, the search checks it), which the reproduction of the
+    paper's figures requests explicitly; ``"pmp"`` (the default) bounds the base
+    force inside the minimum principle.
+
+    Raises
+    ------
+    InvalidValueError
+        ``rule`` is not one of :data:`BASE_CONSTRAINTS`.
+    """
+    if rule not in BASE_CONSTRAINTS:
+        raise InvalidValueError("base_constraint", rule, f"one of {list(BASE_CONSTRAINTS)}")
+    return replace(task, solver=replace(task.solver, base_constraint=rule))
 
 
 def task_at(task: Task, final_time: float) -> Task:

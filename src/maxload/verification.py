@@ -41,6 +41,7 @@ from scipy.interpolate import PPoly
 
 from maxload.dynamics import _index_slice, _solve
 from maxload.indirect.bvp import TPBVPResult, solution_control
+from maxload.indirect.control import point_control
 from maxload.indirect.pmp import PMPProblem, build_problem
 from maxload.model.joint_limits import LimitViolation, limit_violations
 from maxload.task import limit_settings
@@ -183,8 +184,14 @@ def open_loop_control(task, problem: PMPProblem, result: TPBVPResult) -> Callabl
     -------
     Callable
         ``control(t [s], base) → u (m,) [N·m or N]``, ``base = motion(t)``.
+
+    With the base drive's bound a constraint of the problem (``base_constraint =
+    "pmp"``), the control is the law's minimiser over the torque box and the
+    base-drive slab at t (:func:`~maxload.indirect.control.point_control`).
     """
     m = problem.m
+    if problem.base_constrained:
+        return point_control(problem, interpolant_at(result.raw.sol))
     robot = problem.dynamics.robot
     model, data = robot.model, robot.data
     crba = pin.crba
