@@ -315,6 +315,21 @@ class TableReader:
             raise self.err(extra[0], f"unknown field; expected one of {sorted(allowed)}")
 
 
+def printable_string(reader: TableReader, key: str, default: str, limit: int) -> str:
+    """A one-line string without control characters (no terminal escapes, no newlines)."""
+    text = reader.string(key, default)
+    if key == "name" and not text.strip():
+        raise reader.err(key, "expected a non-empty name")
+    if len(text) > limit:
+        raise reader.err(key, f"expected at most {limit} characters, got {len(text)}")
+    if not text.isprintable():
+        bad = next(c for c in text if not c.isprintable())
+        raise reader.err(
+            key, f"expected printable text on one line, got the control character {bad!r}"
+        )
+    return text
+
+
 __all__ = [
     "ACCURACY_MIN_KG",
     "ACCURACY_MIN_S",
@@ -329,6 +344,7 @@ __all__ = [
     "finite_vector",
     "float_vector",
     "is_diagonal",
+    "printable_string",
     "same_time",
     "short_repr",
 ]

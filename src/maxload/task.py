@@ -58,6 +58,7 @@ from maxload._checks import (
     TableReader,
     check_search_steps,
     is_diagonal,
+    printable_string,
     same_time,
 )
 from maxload.base_motion import (
@@ -366,8 +367,8 @@ def task_from_dict(
     """
     top = TableReader(doc, "", source)
     top.check_unknown(_TOP_KEYS)
-    name = _printable(top, "name", "task", MAX_NAME_LENGTH)
-    description = _printable(top, "description", "", MAX_DESCRIPTION_LENGTH)
+    name = printable_string(top, "name", "task", MAX_NAME_LENGTH)
+    description = printable_string(top, "description", "", MAX_DESCRIPTION_LENGTH)
     final_time = top.number("final_time", minimum=FINAL_TIME_RANGE[0], maximum=FINAL_TIME_RANGE[1])
 
     # robot
@@ -569,21 +570,6 @@ def task_at(task: Task, final_time: float) -> Task:
     if same_time(task.final_time, final_time):
         return task
     return task.with_final_time(float(final_time))
-
-
-def _printable(reader: TableReader, key: str, default: str, limit: int) -> str:
-    """A one-line string without control characters (no terminal escapes, no newlines)."""
-    text = reader.string(key, default)
-    if key == "name" and not text.strip():
-        raise reader.err(key, "expected a non-empty name")
-    if len(text) > limit:
-        raise reader.err(key, f"expected at most {limit} characters, got {len(text)}")
-    if not text.isprintable():
-        bad = next(c for c in text if not c.isprintable())
-        raise reader.err(
-            key, f"expected printable text on one line, got the control character {bad!r}"
-        )
-    return text
 
 
 def safe_path_name(name: str) -> str:

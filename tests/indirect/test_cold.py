@@ -46,13 +46,13 @@ def reference(case1) -> maxload.TPBVPResult:
 
 
 def _fake_solve(log: list, succeed: set):
-    class Res:
-        x = np.linspace(0.0, 1.0, 3)
-        y = np.zeros((4, 3))
+    class Res:  # a "solution" equal to the guess it was given, shaped like solve_bvp's
+        def __init__(self, t, y):
+            self.x, self.y, self.sol = np.asarray(t), np.asarray(y), None
 
     def solve(prob, t, y, name, stage, tol=None):
         log.append((name, stage, tol))
-        return Res(), (name, stage) in succeed
+        return Res(t, y), (name, stage) in succeed
 
     return solve
 

@@ -78,8 +78,8 @@ import numpy as np
 from maxload._checks import diagonal_matrix_required
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
-from maxload.indirect.limits import LimitPenalty, task_penalty
 from maxload.indirect.base_qp import minimise_on_slab
+from maxload.indirect.limits import LimitPenalty, task_penalty
 from maxload.model.actuators import DCMotorBounds
 from maxload.task import BASE_CONSTRAINTS
 

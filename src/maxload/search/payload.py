@@ -295,9 +295,10 @@ def max_payload(
         feasible, the next grid point is above the bound, so it is infeasible by
         proof and is not solved, and the bracket is the one Fig. 1 finds
         whenever the two methods agree.  When that first probe fails, grid points
-        2, 4, 8, ... steps lower are probed (see :func:`~maxload.search.direct_start.direct_bracket`) and Fig. 1
-        continues from the first feasible one with a growing jump, or runs from
-        m_p,min when none is.
+        2, 4, 8, ... steps lower are probed (see
+        :func:`~maxload.search.direct_start.direct_bracket`) and Fig. 1 continues
+        from the first feasible one with a growing jump, or runs from m_p,min
+        when none is.
     best_mesh
         With ``history``: the mesh of the best feasible solution of the
         interrupted search (:func:`maxload.results.checkpoint.read_best_mesh`);
