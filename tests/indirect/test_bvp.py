@@ -235,7 +235,7 @@ def test_status_is_an_enum_with_its_message(case1, case1_10kg) -> None:
     assert case1_10kg.status is TPBVPStatus.CONVERGED and case1_10kg.status == 0
     assert case1_10kg.message == TPBVPStatus.CONVERGED.message
     assert case1_10kg.summary()["status"] == 0 and type(case1_10kg.summary()["status"]) is int
-    assert [int(s) for s in TPBVPStatus] == list(range(7))
+    assert [int(s) for s in TPBVPStatus] == list(range(8))
     assert set(MESSAGES) == set(TPBVPStatus)
     text = TPBVPStatus.DIVERGING.describe(before=1.0, after=20.0, nodes=56)
     assert text == "Diverging: the largest relative residual grew from 1 to 20 on 56 nodes."

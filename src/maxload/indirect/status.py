@@ -1,7 +1,8 @@
 """The statuses of a TPBVP solve and their messages, in one table.
 
 Values 0–3 are scipy ``solve_bvp``'s own (its messages word for word); 4–6 are
-added by :mod:`maxload.indirect.bvp` and :mod:`maxload.indirect.mesh`.  A status is
+added by :mod:`maxload.indirect.bvp` and :mod:`maxload.indirect.mesh`, 7 by
+:mod:`maxload.indirect.multiarc`.  A status is
 an ``IntEnum``, so it compares equal to (and serialises as) its integer.
 """
 
@@ -21,6 +22,7 @@ class TPBVPStatus(IntEnum):
     FINAL_ERROR_TOO_LARGE = 4
     TIME_LIMIT = 5
     DIVERGING = 6
+    WRONG_STRUCTURE = 7
 
     @property
     def message(self) -> str:
@@ -47,6 +49,9 @@ MESSAGES: dict[TPBVPStatus, str] = {
     TPBVPStatus.DIVERGING: (
         "Diverging: the largest relative residual grew from {before:.3g} to {after:.3g} "
         "on {nodes} nodes."
+    ),
+    TPBVPStatus.WRONG_STRUCTURE: (
+        "The multi-arc switching structure does not hold at the solution: {detail}."
     ),
 }
 
