@@ -39,6 +39,7 @@ stacked solve_bvp result (``raw.stacked``).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 import warnings
@@ -51,6 +52,7 @@ from scipy.integrate import solve_bvp
 from scipy.interpolate import CubicSpline, PPoly
 
 from maxload.errors import InvalidValueError
+from maxload.indirect import blockjac
 from maxload.indirect.bvp import BVP_TOLERANCE, TPBVPResult, package_result
 from maxload.indirect.mesh import BC_TOLERANCE, SOLVE_TIME_LIMIT
 from maxload.indirect.pmp import FD_STEP, ControlLaw, PMPProblem, build_problem
@@ -206,7 +208,21 @@ class MultiArcProblem:
         return self._restack(e.f * e.tau)
 
     def jac(self, s: np.ndarray, Y: np.ndarray, p: np.ndarray):
-        """(∂(dY/ds)/∂Y ((K+1)4m, (K+1)4m, N), ∂(dY/ds)/∂p ((K+1)4m, K, N)).
+        """(∂(dY/ds)/∂Y ((K+1)4m, (K+1)4m, N), ∂(dY/ds)/∂p ((K+1)4m, K, N)), dense.
+
+        The block-diagonal matrix of :meth:`jac_blocks` written out (solve_bvp's form).
+        """
+        blocks, dp = self.jac_blocks(s, Y, p)
+        A, n, N = self.arcs, self.n, blocks.shape[-1]
+        big = np.zeros((A * n, A * n, N))
+        for a in range(A):
+            big[a * n : (a + 1) * n, a * n : (a + 1) * n] = blocks[a]
+        return big, dp
+
+    def jac_blocks(self, s: np.ndarray, Y: np.ndarray, p: np.ndarray, with_p: bool = True):
+        """(∂(dY/ds)/∂Y as (K+1, 4m, 4m, N) diagonal blocks, ∂(dY/ds)/∂p ((K+1)4m, K, N)).
+
+        ``with_p=False``: the blocks only (the switch times held fixed).
 
         Each arc's block is its duration times the Jacobian of f, formed as
         :meth:`PMPProblem.jac` forms it (forward differences of the analytic right-hand
@@ -236,9 +252,9 @@ class MultiArcProblem:
             J[:, j, :] = (fp - f0) / h
         J[3 * m :, 2 * m : 3 * m, :] = -np.eye(m)[:, :, None]
         J *= e.tau
-        big = np.zeros((A * n, A * n, N))
-        for a in range(A):
-            big[a * n : (a + 1) * n, a * n : (a + 1) * n] = J[:, :, a * N : (a + 1) * N]
+        blocks = J.reshape(n, n, A, N).transpose(2, 0, 1, 3)
+        if not with_p:
+            return blocks
         # ∂f/∂t through the base motion: forward differences, backward at the final time
         tf = self.problem.final_time
         ht = FD_STEP * max(1.0, tf)
@@ -253,7 +269,7 @@ class MultiArcProblem:
                 dp[rows, a - 1] = -fa + tau * (1.0 - s) * fta
             if a < self.K:  # its end t_{a+1} = p[a]
                 dp[rows, a] = fa + tau * s * fta
-        return big, dp
+        return blocks, dp
 
     # ------------------------------------------------------------------- BCs
     def switching_residuals(self, yb: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -332,22 +348,24 @@ class MultiArcProblem:
     def solution(self, res) -> MultiArcSolution:
         """The stacked solve_bvp result mapped back to physical time (module docstring)."""
         A, n = self.arcs, self.n
-        T = self.edges(res.p if res.p is not None else np.zeros(0))
+        p = np.asarray(res.p if res.p is not None else np.zeros(0), dtype=float)
+        T = self.edges(p)
+        if not (np.all(np.isfinite(T)) and np.all(np.diff(T) > 0)):
+            T = self.edges(self.structure.times)  # a failed solve: map on the guess's times
         dur = np.diff(T)
-        keep = [a for a in range(A) if dur[a] > 0 and T[a] >= np.max(T[: a + 1])]
         s = res.x
         c = res.sol.c  # (4, N − 1, A·n): powers 3, 2, 1, 0 of (s − s_i)
         powers = np.array([3, 2, 1, 0])[:, None, None]
         xs, cs, ys = [], [], []
-        for a in keep:
+        for a in range(A):
             xs.append(T[a] + dur[a] * s[:-1])
             cs.append(c[:, :, a * n : (a + 1) * n] / dur[a] ** powers)
             ys.append(res.y[a * n : (a + 1) * n, :-1])
-        last = keep[-1] if keep else A - 1
+        last = A - 1
         x = np.concatenate([*xs, [T[-1]]])
         y = np.hstack([*ys, res.y[last * n : (last + 1) * n, -1:]])
         sol = PPoly(np.moveaxis(np.concatenate(cs, axis=1), 2, 0), x, extrapolate=True, axis=1)
-        rms = None if res.rms_residuals is None else np.tile(res.rms_residuals, len(keep))
+        rms = None if res.rms_residuals is None else np.tile(res.rms_residuals, A)
         return MultiArcSolution(
             x=x,
             y=y,
@@ -357,7 +375,7 @@ class MultiArcProblem:
             niter=int(res.niter),
             rms_residuals=rms,
             success=bool(res.success),
-            switch_times=T[1:-1].copy(),
+            switch_times=p.copy(),
             structure=self.structure,
             stacked=res,
         )
@@ -425,32 +443,54 @@ class MultiArcSolution:
     stacked: object
 
 
-def _run(prob: MultiArcProblem, s, Y, p, tol: float, max_nodes: int, time_limit: float):
-    """One stacked solve_bvp call (its own mesh refinement), or None past ``time_limit`` [s]."""
-    deadline = time.perf_counter() + time_limit
+def _run(
+    prob: MultiArcProblem,
+    s,
+    Y,
+    p,
+    tol: float,
+    max_nodes: int,
+    time_limit: float,
+    fixed: bool = False,
+):
+    """One stacked solve_bvp call (its own mesh refinement), or None past ``time_limit`` [s].
 
-    def fun(x, y, par):
+    ``fixed``: the switch times held at ``p`` and the switching conditions dropped (a
+    BVP of the same size without parameters: the first stage of a solve).
+    """
+    deadline = time.perf_counter() + time_limit
+    blocks = blockjac.available()
+    context = blockjac.block_jacobian(prob.n) if blocks else contextlib.nullcontext()
+
+    def fun(x, y, par=p):
         if time.perf_counter() > deadline:
             raise _TimeLimit
         return prob.rhs(x, y, par)
 
-    with warnings.catch_warnings():
+    if fixed:
+        args = dict(
+            fun_jac=lambda x, y: (
+                prob.jac_blocks(x, y, p, with_p=False) if blocks else prob.jac(x, y, p)[0]
+            ),
+            bc_jac=lambda ya, yb: tuple(
+                d[: prob.arcs * prob.n] for d in prob.bc_jac(ya, yb, p)[:2]
+            ),
+        )
+        bc = lambda ya, yb: prob.bc(ya, yb, p)[: prob.arcs * prob.n]  # noqa: E731
+    else:
+        args = dict(p=p, fun_jac=prob.jac_blocks if blocks else prob.jac, bc_jac=prob.bc_jac)
+        bc = prob.bc
+    with warnings.catch_warnings(), context:
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
-            return solve_bvp(
-                fun,
-                prob.bc,
-                s,
-                Y,
-                p=p,
-                fun_jac=prob.jac,
-                bc_jac=prob.bc_jac,
-                tol=tol,
-                bc_tol=BC_TOLERANCE,
-                max_nodes=max_nodes,
+            res = solve_bvp(
+                fun, bc, s, Y, tol=tol, bc_tol=BC_TOLERANCE, max_nodes=max_nodes, **args
             )
         except _TimeLimit:
             return None
+    if fixed:
+        res.p = np.array(p, dtype=float)
+    return res
 
 
 def _guess_function(guess, problem: PMPProblem):
@@ -543,34 +583,42 @@ def solve_multiarc(
     for round_ in range(restructures + 1):
         prob = MultiArcProblem(problem, structure)
         s, Y, p = prob.initial(y_of_t, nodes_per_arc)
-        t0 = time.perf_counter()
-        res = _run(prob, s, Y, p, tol, max(max_nodes // prob.arcs + 1, s.size), time_limit)
-        record = {
-            "strategy": "multi-arc",
-            "stage": f"structure {round_}",
-            "arcs": prob.arcs,
-            "structure": structure.to_dict(),
-            "tol": tol,
-        }
-        if res is None:
-            res = _stopped(s, Y, p)
-        raw = prob.solution(res)
-        detail = prob.violation(raw) if raw.status == TPBVPStatus.CONVERGED else None
-        if detail is not None:
-            raw.status = int(TPBVPStatus.WRONG_STRUCTURE)
-            raw.success = False
-            raw.message = TPBVPStatus.WRONG_STRUCTURE.describe(detail=detail)
-        record.update(
-            status=raw.status,
-            success=raw.status == TPBVPStatus.CONVERGED,
-            nodes=int(raw.x.size),
-            arc_nodes=int(res.x.size),
-            iterations=int(res.niter),
-            switch_times=raw.switch_times.tolist(),
-            time=time.perf_counter() - t0,
-        )
-        attempts.append(record)
-        log.debug("multi-arc %s: %s", record["stage"], raw.message)
+        cap = max(max_nodes // prob.arcs + 1, s.size)
+        raw = None
+        for fixed in (True, False):
+            t0 = time.perf_counter()
+            res = _run(prob, s, Y, p, tol, cap, time_limit, fixed=fixed)
+            if res is None:
+                res = _stopped(s, Y, p)
+            raw = prob.solution(res)
+            detail = None
+            if not fixed and raw.status == TPBVPStatus.CONVERGED:
+                detail = prob.violation(raw)
+            if detail is not None:
+                raw.status = int(TPBVPStatus.WRONG_STRUCTURE)
+                raw.success = False
+                raw.message = TPBVPStatus.WRONG_STRUCTURE.describe(detail=detail)
+            attempts.append(
+                {
+                    "strategy": "multi-arc",
+                    "stage": f"structure {round_}, {'fixed' if fixed else 'free'} times",
+                    "arcs": prob.arcs,
+                    "structure": structure.to_dict(),
+                    "tol": tol,
+                    "status": raw.status,
+                    "success": raw.status == TPBVPStatus.CONVERGED,
+                    "nodes": int(raw.x.size),
+                    "arc_nodes": int(res.x.size),
+                    "iterations": int(res.niter),
+                    "switch_times": raw.switch_times.tolist(),
+                    "message": raw.message,
+                    "time": time.perf_counter() - t0,
+                }
+            )
+            log.debug("multi-arc %s: %s", attempts[-1]["stage"], raw.message)
+            if raw.status != TPBVPStatus.CONVERGED:
+                break
+            s, Y = res.x, res.y  # the fixed-times solution seeds the free-times solve
         if detail is None or round_ == restructures or "crossed" in detail:
             break
         grid = np.linspace(0.0, problem.final_time, raw.x.size * CHECK_SPLIT)

@@ -10,7 +10,9 @@ free, Eq. 32's unclipped law) and the times [s] between them.
 * a direct one (:class:`maxload.direct.DirectResult`, a min-cost result): a torque within
   :data:`SATURATION_TOLERANCE` × K₁ of a bound is on it, and a switch lies between the two
   collocation points where the mode changes, extrapolated from the free side's approach
-  to the bound;
+  to the bound; a run of a single point at t = 0 or t_f joins its neighbour's (the end
+  points' torques are the least determined of a transcription: one interval each, and
+  the multi-arc check finds an end arc that is really there);
 * a TPBVP one (:class:`maxload.indirect.bvp.TPBVPResult`): the unclipped law on the
   solution's interpolant against the bounds, the switches where it crosses them
   (linear interpolation between the points of a fine grid).
@@ -251,6 +253,13 @@ def switching_structure(
     up = np.asarray(solution.upper, dtype=float)
     lo = np.asarray(solution.lower, dtype=float)
     mode = np.where(u >= up - tolerance * k1, UPPER, np.where(u <= lo + tolerance * k1, LOWER, 0))
+    # a run of one collocation point at either end takes its neighbour's mode: the end
+    # points' torques are the least determined of the transcription (one interval each)
+    for end, inner in ((0, 1), (-1, -2)):
+        if mode.shape[1] > 2:
+            lone = mode[:, end] != mode[:, inner]
+            lone &= mode[:, inner] == mode[:, inner - 1 if end else inner + 1]
+            mode[lone, end] = mode[lone, inner]
     # distance of a free torque from the bound it approaches, in units of K₁
     gap = {UPPER: (up - u) / k1, LOWER: (u - lo) / k1}
     return _assemble(t, mode, gap, problem.final_time)
