@@ -292,8 +292,14 @@ class MultiArcProblem:
         A, n = self.arcs, self.n
         p = np.asarray(res.p if res.p is not None else np.zeros(0), dtype=float)
         T = self.edges(p)
-        if not (np.all(np.isfinite(T)) and np.all(np.diff(T) > 0)):
-            T = self.edges(self.structure.times)  # a failed solve: map on the guess's times
+        structure = self.structure
+        if np.all(np.isfinite(T)) and np.all(np.diff(T) > 0):
+            try:
+                structure = structure.with_times(p)  # the solved switch times
+            except InvalidValueError:
+                pass  # switch times closer than the structure's separation: keep the input's
+        else:
+            T = self.edges(structure.times)  # a failed solve: map on the guess's times
         dur = np.diff(T)
         s = res.x
         c = res.sol.c  # (4, N − 1, A·n): powers 3, 2, 1, 0 of (s − s_i)
@@ -318,7 +324,7 @@ class MultiArcProblem:
             rms_residuals=rms,
             success=bool(res.success),
             switch_times=p.copy(),
-            structure=self.structure,
+            structure=structure,
             stacked=res,
         )
 
@@ -368,7 +374,9 @@ class MultiArcSolution:
     rms_residuals : (N − 1,)
         Relative collocation residuals, each s-interval's repeated on every arc.
     switch_times : (K,) [s]
+        The solve's switch times (the Newton iterate's when it failed).
     structure : SwitchingStructure
+        The structure solved, with its solved switch times when they are ordered.
     stacked : scipy solve_bvp result on s ∈ [0, 1]
     """
 

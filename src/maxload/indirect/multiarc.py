@@ -203,7 +203,7 @@ def solve_multiarc(
     elif not isinstance(structure, SwitchingStructure):
         structure = switching_structure(structure, problem)
     attempts: list[dict] = []
-    raw = None
+    raw, crossed = None, False
     for round_ in range(restructures + 1):
         prob = MultiArcProblem(problem, structure)
         s, Y, p = prob.initial(y_of_t, nodes_per_arc)
@@ -216,8 +216,8 @@ def solve_multiarc(
             if res is None:
                 res = _stopped(s, Y, p)
             raw = prob.solution(res)
-            final = k == stages[-1]
-            if final and raw.status == TPBVPStatus.CONVERGED:
+            crossed = bool(np.any(np.diff(prob.edges(raw.switch_times)) <= 0))
+            if raw.status == TPBVPStatus.CONVERGED and (crossed or k == stages[-1]):
                 detail = prob.violation(raw)
             if detail is not None:
                 raw.status = int(TPBVPStatus.WRONG_STRUCTURE)
@@ -244,11 +244,17 @@ def solve_multiarc(
             if raw.status != TPBVPStatus.CONVERGED:
                 break
             s, Y, p = res.x, res.y, res.p  # each stage seeds the next, tighter one
-        if detail is None or round_ == restructures or "crossed" in detail:
+        if detail is None or round_ == restructures:
             break
+        if crossed:  # arcs vanished: merge them, and start again from the guess
+            merged = structure.merged(raw.switch_times)
+            if merged is None:
+                break
+            structure = merged
+            continue
         grid = np.linspace(0.0, problem.final_time, raw.x.size * CHECK_SPLIT)
         structure = structure_from_interpolant(problem, raw.sol, np.union1d(grid, raw.x))
-        y_of_t = raw.sol
+        y_of_t = raw.sol  # arcs split or merged where the solution crosses the bounds
     out = package_result(task, problem, raw, attempts, payload, time.perf_counter() - t_start)
     problem.forget()
     log.info(

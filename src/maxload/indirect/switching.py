@@ -143,6 +143,49 @@ class SwitchingStructure:
         k = np.arange(j.size)
         return modes[k, j] + modes[k + 1, j]  # one of the two is 0
 
+    def with_times(self, times: np.ndarray) -> SwitchingStructure:
+        """The same modes with new switch times (K,) [s], in the order of :attr:`times`."""
+        times = np.asarray(times, dtype=float)
+        if times.shape != (self.times.size,):
+            raise InvalidValueError("times", times.shape, f"({self.times.size},) switch times")
+        owner = self.switch_joint
+        switches = tuple(tuple(times[owner == j].tolist()) for j in range(self.m))
+        return SwitchingStructure(self.final_time, self.modes, switches)
+
+    def merged(self, times: np.ndarray) -> SwitchingStructure | None:
+        """The structure with the arcs that vanish at switch times ``times`` (K,) [s] removed.
+
+        A joint's arc whose end comes before its start is dropped and its two neighbours
+        joined (they must have the same mode: None when they are opposite bounds); a first
+        or last arc that ends before 0 or starts after t_f is dropped; the other times are
+        kept.  None when nothing vanished or what remains is no valid structure.
+        """
+        times = np.asarray(times, dtype=float)
+        owner = self.switch_joint
+        tf = self.final_time
+        modes, switches, changed = [], [], False
+        for j in range(self.m):
+            mj, tj = list(self.modes[j]), times[owner == j].tolist()
+            while tj and tj[0] <= 0.0:
+                mj, tj, changed = mj[1:], tj[1:], True
+            while tj and tj[-1] >= tf:
+                mj, tj, changed = mj[:-1], tj[:-1], True
+            k = next((i for i in range(len(tj) - 1) if tj[i + 1] <= tj[i]), None)
+            while k is not None:
+                if mj[k] != mj[k + 2]:
+                    return None
+                mj, tj, changed = mj[: k + 1] + mj[k + 3 :], tj[:k] + tj[k + 2 :], True
+                k = next((i for i in range(len(tj) - 1) if tj[i + 1] <= tj[i]), None)
+            modes.append(mj)
+            switches.append(tj)
+        if not changed:
+            return None
+        _separate(switches, tf)
+        try:
+            return SwitchingStructure(tf, tuple(map(tuple, modes)), tuple(map(tuple, switches)))
+        except InvalidValueError:
+            return None
+
     def describe(self) -> str:
         """One line per joint: its modes (``+ . -``) with the switch times between [s]."""
         lines = []
