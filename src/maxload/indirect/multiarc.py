@@ -20,15 +20,27 @@ codes) takes the switching structure from a direct solution
   unclipped torque equals the bound it joins or leaves,
   ``(−R⁻¹Zᵀψ₂)_i = U±_i(v)``, scaled by K₁,i.
 
+Each solve runs through the tolerances :data:`STAGED_TOLERANCES` to the requested one,
+each stage seeding the next.  solve_bvp sees the stacked Jacobian as dense (K+1)·4m blocks;
+:mod:`maxload.indirect.blockjac` gives it the block-diagonal form instead.
+
 A converged solution solves the single-arc TPBVP too when its structure holds: on a free
 arc the unclipped torque stays within the bounds, on a bound arc it lies beyond its bound
 (the multiplier's sign), and every arc has a positive duration.  :func:`solve_multiarc`
-checks that to :data:`STRUCTURE_TOLERANCE` × K₁; where it fails the solution's own
-crossings give a new structure (arcs split where the unclipped torque crosses a bound
-inside an arc, merged where it does not reach the bound) and the solve is repeated from
-the solution, at most :data:`MAX_RESTRUCTURES` times.  As the payload moves, pass the
-structure of the direct solution at the new payload (``structure=``) and the previous
-solution as the guess.
+checks that to :data:`STRUCTURE_TOLERANCE` × K₁ and, where it fails, solves again (at
+most :data:`MAX_RESTRUCTURES` times): arcs whose switch times crossed are merged
+(:meth:`SwitchingStructure.merged`) and the solve restarts from the guess; otherwise the
+solution's own crossings of the bounds give the new structure (arcs split where the
+unclipped torque crosses a bound inside an arc, merged where it no longer reaches it)
+and the solve restarts from the solution.  As the payload moves, the previous solution
+is the guess, and its structure (or the direct solution's at the new payload, through
+``structure=``) the start.
+
+Guesses.  The multi-arc Newton iteration needs costates good enough to place the
+switches: from a converged TPBVP solution at a nearby payload it converges where the
+single-arc solve fails (``benchmarks/bench_multiarc.py``); from the min-cost direct
+solution alone it converged on Case 1 but not on wheeled-3link-strong at 30.1 kg, whose
+multiplier costates put the unclipped torque up to 9.7 K₁ off its bound at the switches.
 
 The result is a :class:`~maxload.indirect.bvp.TPBVPResult` like
 :func:`~maxload.indirect.bvp.solve_tpbvp`'s: its ``raw`` holds the solution mapped back
