@@ -106,6 +106,14 @@ def test_multiarc_result_verifies(case1, multi) -> None:
     assert v.passed, v.message
     assert multi.attempts and all(a["strategy"] == "multi-arc" for a in multi.attempts)
     assert multi.nodes == multi.raw.x.size and np.all(np.diff(multi.t) > 0)
+    # the result files rebuild the interpolant from the nodes and their derivatives
+    from maxload.results.npz import hermite_spline
+
+    raw = multi.raw
+    t = np.linspace(0.0, multi.final_time, 333)
+    scale = np.abs(raw.y).max(axis=1, keepdims=True)
+    rebuilt = hermite_spline(raw.x, raw.y, raw.yp)(t)
+    np.testing.assert_allclose(rebuilt / scale, raw.sol(t) / scale, atol=1e-9)
 
 
 def test_structure_check_reports_a_wrong_mode(problem, multi) -> None:

@@ -304,19 +304,23 @@ class MultiArcProblem:
         s = res.x
         c = res.sol.c  # (4, N − 1, A·n): powers 3, 2, 1, 0 of (s − s_i)
         powers = np.array([3, 2, 1, 0])[:, None, None]
-        xs, cs, ys = [], [], []
+        xs, cs, ys, yps = [], [], [], []
+        yp_s = res.yp if getattr(res, "yp", None) is not None else res.sol(s, 1)
         for a in range(A):
             xs.append(T[a] + dur[a] * s[:-1])
             cs.append(c[:, :, a * n : (a + 1) * n] / dur[a] ** powers)
             ys.append(res.y[a * n : (a + 1) * n, :-1])
+            yps.append(yp_s[a * n : (a + 1) * n, :-1] / dur[a])
         last = A - 1
         x = np.concatenate([*xs, [T[-1]]])
         y = np.hstack([*ys, res.y[last * n : (last + 1) * n, -1:]])
+        yp = np.hstack([*yps, yp_s[last * n : (last + 1) * n, -1:] / dur[last]])
         sol = PPoly(np.moveaxis(np.concatenate(cs, axis=1), 2, 0), x, extrapolate=True, axis=1)
         rms = None if res.rms_residuals is None else np.tile(res.rms_residuals, A)
         return MultiArcSolution(
             x=x,
             y=y,
+            yp=yp,
             sol=sol,
             status=int(res.status),
             message=res.message,
@@ -367,6 +371,10 @@ class MultiArcSolution:
         The arcs' meshes joined (a switch is a node).
     y : (4m, N)
         State–costate at x, costates in solver scaling.
+    yp : (4m, N)
+        dy/dt at x (at a switch, the next arc's: the same to the switching condition's
+        tolerance, the torque being continuous there); the cubic Hermite spline through
+        x, y, yp is ``sol``, as for solve_bvp's own result, so saved results rebuild it.
     sol : scipy PPoly
         Cubic interpolant in t, breakpoints at x; ``sol(t) -> (4m,) or (4m, M)``.
     status, message, niter, success
@@ -382,6 +390,7 @@ class MultiArcSolution:
 
     x: np.ndarray
     y: np.ndarray
+    yp: np.ndarray
     sol: PPoly
     status: int
     message: str
