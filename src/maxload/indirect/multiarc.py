@@ -91,6 +91,8 @@ log = logging.getLogger(__name__)
 #: yet, and solve_bvp never coarsens (wheeled-3link-strong at 30.1 kg: 75 nodes per arc
 #: at 1e-3 directly, 50 through 1e-1 and 1e-2, 12.3 s against 13.6 s).
 STAGED_TOLERANCES = (1e-1, 1e-2)
+#: Default largest stacked mesh [nodes per arc] (:func:`solve_multiarc`'s ``max_nodes``).
+MAX_ARC_NODES = 150
 #: Solves from a new structure read off the last solution when its structure fails [1].
 MAX_RESTRUCTURES = 2
 
@@ -184,8 +186,10 @@ def solve_multiarc(
     tol
         solve_bvp's relative residual tolerance (default the task's).
     max_nodes
-        Largest mesh in physical time [nodes] (default the task's); the stacked mesh in s
-        may grow to ``max_nodes // (K + 1) + 1`` nodes.
+        Largest mesh in physical time [nodes]: the stacked mesh in s may grow to
+        ``max_nodes // (K + 1) + 1`` nodes.  Default :data:`MAX_ARC_NODES` per arc (the
+        task's ``max_nodes`` is a single-arc budget: with the 30 arcs of a six-joint arm
+        it would leave 34 nodes to each).
     nodes_per_arc
         Initial mesh nodes of each arc [1], ≥ 3.
     time_limit
@@ -208,7 +212,6 @@ def solve_multiarc(
         raise InvalidValueError("nodes_per_arc", nodes_per_arc, "an integer ≥ 3")
     tol = task.solver.tol if tol is None else tol
     tol = BVP_TOLERANCE if tol is None else tol
-    max_nodes = task.solver.max_nodes if max_nodes is None else max_nodes
     y_of_t = _guess_function(guess, problem)
     if structure is None:
         structure = switching_structure(guess, problem)
@@ -219,7 +222,7 @@ def solve_multiarc(
     for round_ in range(restructures + 1):
         prob = MultiArcProblem(problem, structure)
         s, Y, p = prob.initial(y_of_t, nodes_per_arc)
-        cap = max(max_nodes // prob.arcs + 1, s.size)
+        cap = MAX_ARC_NODES if max_nodes is None else max(max_nodes // prob.arcs + 1, s.size)
         raw, detail = None, None
         stages = [k for k in STAGED_TOLERANCES if k > tol] + [tol]
         for k in stages:
@@ -297,6 +300,7 @@ def _stopped(s, Y, p):
 
 __all__ = [
     "ARC_NODES",
+    "MAX_ARC_NODES",
     "MAX_RESTRUCTURES",
     "STRUCTURE_TOLERANCE",
     "MultiArcProblem",
