@@ -126,6 +126,26 @@ def test_structure_check_reports_a_wrong_mode(problem, multi) -> None:
     assert MultiArcProblem(problem, s).violation(multi.raw) is None
 
 
+def test_a_structure_that_fails_is_a_status(case1, single, monkeypatch) -> None:
+    detail = "joint 1's unclipped torque is 0.1 K₁ beyond a bound at t = 1 s"
+    calls = []
+
+    def fails(self, sol):
+        calls.append(self.structure)
+        return detail
+
+    monkeypatch.setattr(MultiArcProblem, "violation", fails)
+    r = solve_multiarc(case1, PAYLOAD, single, restructures=0)
+    assert not r.success and r.status is TPBVPStatus.WRONG_STRUCTURE
+    assert r.message == TPBVPStatus.WRONG_STRUCTURE.describe(detail=detail)
+    assert len(calls) == 1  # checked once, after the last tolerance stage
+    # with a restructure, the solve is repeated on the structure read off the solution
+    calls.clear()
+    r = solve_multiarc(case1, PAYLOAD, single, restructures=1)
+    assert not r.success and len(calls) == 2
+    assert r.attempts[-1]["stage"].startswith("structure 1")
+
+
 def test_multiarc_jacobians_match_finite_differences(problem, min_cost) -> None:
     structure = switching_structure(min_cost, problem)
     prob = MultiArcProblem(problem, structure)

@@ -112,23 +112,25 @@ def _run(prob: MultiArcProblem, s, Y, p, tol: float, max_nodes: int, time_limit:
             raise _TimeLimit
         return prob.rhs(x, y, par)
 
+    jac = prob.jac_blocks if blocks else prob.jac
+    if prob.K:
+        args = dict(fun=fun, bc=prob.bc, p=p, fun_jac=jac, bc_jac=prob.bc_jac)
+    else:  # no switch: solve_bvp calls without parameters and wants ∂f/∂y alone
+        args = dict(
+            fun=lambda x, y: fun(x, y, p),
+            bc=lambda ya, yb: prob.bc(ya, yb, p),
+            fun_jac=lambda x, y: jac(x, y, p)[0],
+            bc_jac=lambda ya, yb: prob.bc_jac(ya, yb, p)[:2],
+        )
     with warnings.catch_warnings(), context:
         warnings.simplefilter("ignore", RuntimeWarning)
         try:
-            return solve_bvp(
-                fun,
-                prob.bc,
-                s,
-                Y,
-                p=p,
-                fun_jac=prob.jac_blocks if blocks else prob.jac,
-                bc_jac=prob.bc_jac,
-                tol=tol,
-                bc_tol=BC_TOLERANCE,
-                max_nodes=max_nodes,
-            )
+            res = solve_bvp(x=s, y=Y, tol=tol, bc_tol=BC_TOLERANCE, max_nodes=max_nodes, **args)
         except _TimeLimit:
             return None
+    if not prob.K:
+        res.p = np.zeros(0)
+    return res
 
 
 def _guess_function(guess, problem: PMPProblem):
