@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PPoly
 
+from maxload._checks import same_time
 from maxload.errors import InvalidValueError
 from maxload.indirect.pmp import FD_STEP, ControlLaw, PMPProblem
 from maxload.indirect.switching import SwitchingStructure, free_control
@@ -48,6 +49,10 @@ class _Entry:
 class MultiArcProblem:
     """The stacked multi-arc ODE and its boundary conditions (module docstring).
 
+    The right-hand side of each arc is :class:`PMPProblem`'s own (its dynamics evaluation,
+    its control law's pieces and its costate right-hand side, bound-sensitivity term
+    included), with the applied torque fixed by the arc's modes instead of clipped.
+
     Parameters
     ----------
     problem
@@ -65,7 +70,7 @@ class MultiArcProblem:
             raise InvalidValueError("structure", type(structure).__name__, "a SwitchingStructure")
         if structure.m != problem.m:
             raise InvalidValueError("structure", structure.m, f"modes of {problem.m} joints")
-        if abs(structure.final_time - problem.final_time) > 1e-9 * problem.final_time:
+        if not same_time(structure.final_time, problem.final_time):
             raise InvalidValueError(
                 "structure.final_time", structure.final_time, f"{problem.final_time:g} [s]"
             )
