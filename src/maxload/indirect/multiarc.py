@@ -91,8 +91,10 @@ log = logging.getLogger(__name__)
 #: yet, and solve_bvp never coarsens (wheeled-3link-strong at 30.1 kg: 75 nodes per arc
 #: at 1e-3 directly, 50 through 1e-1 and 1e-2, 12.3 s against 13.6 s).
 STAGED_TOLERANCES = (1e-1, 1e-2)
-#: Default largest stacked mesh [nodes per arc] (:func:`solve_multiarc`'s ``max_nodes``).
-MAX_ARC_NODES = 150
+#: Default largest stacked mesh [nodes per arc] (:func:`solve_multiarc`'s ``max_nodes``):
+#: the arcs share one mesh in s, so the arc that needs the most nodes sets it for all
+#: (ur5-track-gravity at 24 kg from the single-arc solution: 186 per arc, 11 arcs).
+MAX_ARC_NODES = 400
 #: Solves from a new structure read off the last solution when its structure fails [1].
 MAX_RESTRUCTURES = 2
 
