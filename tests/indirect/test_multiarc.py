@@ -233,6 +233,19 @@ def test_structure_from_a_direct_solution(problem) -> None:
     np.testing.assert_array_equal(s.bound_side, [UPPER, LOWER])
 
 
+def test_switch_estimates_stay_inside_the_motion() -> None:
+    from maxload.indirect.switching import MIN_SEPARATION, _separate
+
+    tf = 1.9
+    # estimates on 0 and t_f (clipped to the end points' interval) and two joints at 1.0
+    switches = [[0.0, 1.0, 1.9], [1.0, 1.9]]
+    _separate(switches, tf)
+    t = np.sort(np.concatenate(switches))
+    assert t[0] > 0.0 and t[-1] < tf and np.all(np.diff(t) >= MIN_SEPARATION * tf)
+    assert all(np.all(np.diff(s) > 0) for s in switches)
+    SwitchingStructure(tf, ((1, 0, 1, 0), (0, -1, 0)), tuple(map(tuple, switches)))
+
+
 @pytest.mark.parametrize(
     ("modes", "switches", "field"),
     [

@@ -385,14 +385,21 @@ def _switch_time(t: np.ndarray, gap: np.ndarray, i: int, free_left: bool, signed
 
 
 def _separate(switches: list[list[float]], tf: float) -> None:
-    """Move coinciding switch times of different joints :data:`MIN_SEPARATION` × t_f apart."""
+    """Keep every switch time in [sep, t_f − sep] and the times of all joints 1.5 sep apart
+    (sep = :data:`MIN_SEPARATION` × t_f): an estimate may land on 0 or t_f, and two joints'
+    estimates may coincide.  Moves keep the time order, hence each joint's own order."""
     sep = MIN_SEPARATION * tf
     owner = sorted((t, j, k) for j, s in enumerate(switches) for k, t in enumerate(s))
-    last = sep - 1.5 * sep  # the first switch at sep or later: none at t = 0
-    for t, j, k in owner:  # in time order, so each joint's own order is kept
-        new = max(t, last + 1.5 * sep)
-        switches[j][k] = new
-        last = new
+    t = np.clip(np.array([o[0] for o in owner], dtype=float), sep, tf - sep)
+    for i in range(1, t.size):  # forward: apart from the one before
+        t[i] = max(t[i], t[i - 1] + 1.5 * sep)
+    for i in range(t.size - 2, -1, -1):  # backward: none past t_f − sep
+        t[i + 1] = min(t[i + 1], tf - sep)
+        t[i] = min(t[i], t[i + 1] - 1.5 * sep)
+    if t.size:
+        t[-1] = min(t[-1], tf - sep)
+    for (_t, j, k), new in zip(owner, t, strict=True):
+        switches[j][k] = float(new)
 
 
 __all__ = [
