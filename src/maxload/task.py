@@ -98,6 +98,7 @@ _TOP_KEYS = {
     "accuracy",
     "search",
     "solver",
+    "direct",
 }
 
 
@@ -176,6 +177,22 @@ class SolverSettings:
     warm_nodes: int = 30
 
 
+@dataclass(frozen=True)
+class DirectSettings:
+    """Settings of the direct NLP (``[direct]`` table; :mod:`maxload.direct.limits`).
+
+    Attributes
+    ----------
+    position_limits : bool
+        Bound the arm's positions by the URDF's ``<limit lower upper>`` at every point.
+    velocity_limits : bool
+        Bound its speeds by ``<limit velocity>`` where that is below the no-load speed.
+    """
+
+    position_limits: bool = True
+    velocity_limits: bool = True
+
+
 @dataclass
 class Task:
     """A maximum-payload task (see the module docstring for the TOML form).
@@ -199,6 +216,8 @@ class Task:
     final_time : float [s]
     search : SearchSettings
     solver : SolverSettings
+    direct : DirectSettings
+        The direct NLP's joint limits (on by default).
     dynamics : callable or None
         ``dynamics(robot, base_motion, payload)`` builds the reduced dynamics
         the solvers use; None (the default) is
@@ -226,6 +245,7 @@ class Task:
     tool_points: tuple[np.ndarray, np.ndarray] | None = None
     dynamics: Callable[[Robot, BaseMotion, float], Any] | None = None
     actuator_sources: tuple[str, ...] = ()
+    direct: DirectSettings = field(default_factory=DirectSettings)
 
     @property
     def path_name(self) -> str:
@@ -432,6 +452,12 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         bound_sensitivity=sv.boolean("bound_sensitivity", ds.bound_sensitivity),
         warm_nodes=sv.integer("warm_nodes", ds.warm_nodes, minimum=10),
     )
+    dt = top.table_of("direct") or TableReader({}, "direct", source)
+    dt.check_unknown(set(DirectSettings.__dataclass_fields__))
+    direct = DirectSettings(
+        position_limits=dt.boolean("position_limits", True),
+        velocity_limits=dt.boolean("velocity_limits", True),
+    )
     return Task(
         name=name,
         description=description,
@@ -449,6 +475,7 @@ def task_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None = No
         final_time=final_time,
         search=search,
         solver=solver,
+        direct=direct,
         source=source,
         document=copy.deepcopy(doc),
         tool_points=tool_points,

@@ -1,14 +1,76 @@
-"""The objectives of the direct transcription: −m_p, or Eq. 26's cost at a fixed payload.
+"""The objectives of the direct transcription: −m_p (optionally smoothed), or Eq. 26's cost.
 
 :class:`CostObjective` is a mixin of
 :class:`~maxload.direct.transcription.DirectTranscription` (which provides the mesh,
 the variable indices, the robot copies and the RNEA derivatives it uses); see that
 module's docstring, "Objectives", for the problem and the quadrature.
+
+Torque smoothing
+----------------
+The maximum-payload optimum is bang-bang, and on the joints whose torque does not
+limit the payload it is not unique: any torque that gets them to x_f in time will do,
+and IPOPT ends on one that switches between its bounds from one collocation point to
+the next.  Such a torque is far from what the scheme integrates exactly (the local
+error per interval is O(1) instead of O(h³)), so an open-loop replay leaves the
+discrete solution at once.  The smoothed objective picks, among (nearly) equal
+payloads, the one with the smallest torque changes:
+
+    minimise  −m_p (1 − ε Φ),     Φ = 1/(m (P − 1)) Σ_k Σ_i ((u_{i,k+1} − u_{i,k}) / K₁ᵢ)²,
+
+with ``u = RNEA_nr(q, v, a; m_p)`` at the collocation points (consecutive in time) and
+ε = ``torque_smoothing`` [1].  Φ is the mean square of the per-interval torque change in
+units of the stall torque: ≤ 4, O(1) for a torque that chatters, and O(1/P) for one
+that switches a few times (a switch across one interval costs 4 / (m (P − 1))).  The
+penalty is relative to the payload, so its effect on the limit is bounded independently
+of the task's size: with w* the unsmoothed optimum, m_p* (1 − ε Φ(w*)) ≤ m_p (1 − ε Φ)
+≤ m_p, so the payload drops by at most a fraction ε Φ(w*) ≤ 4 ε, and by ε Φ(w*) ≈ 1e-5
+for a handful of switches on 100 nodes at the default ε = 1e-3.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass
+class SmoothingTerms:
+    """The smoothing penalty's parts at one iterate (see the module docstring).
+
+    Attributes
+    ----------
+    value : float [1]
+        Φ.
+    d_payload : float [1/kg]
+        ∂Φ/∂m_p.
+    d_torque : (P, m) [1/(N·m)]
+        g = ∂Φ/∂u at every point.
+    d_z : (P, 3m)
+        ∂Φ/∂z_j = D_jᵀ g_j, D_j = ∂u_j/∂[q_j, v_j, a_j].
+    D : (P, m, 3m)
+        The arm rows of the RNEA derivatives at the iterate's payload.
+    rate : (P − 1, m) [1]
+        ρ_k = (u_{k+1} − u_k) / K₁.
+    payload_rate : (P − 1, m) [1/kg]
+        ∂ρ_k/∂m_p.
+    """
+
+    value: float
+    d_payload: float
+    d_torque: np.ndarray
+    d_z: np.ndarray
+    D: np.ndarray
+    rate: np.ndarray
+    payload_rate: np.ndarray
+
+
+def torque_smoothness(u: np.ndarray, k1: np.ndarray) -> float:
+    """Φ of torques ``u`` (m, P) [N·m] at consecutive points, stall torques ``k1`` (m,) [1]."""
+    u = np.asarray(u, dtype=float)
+    m, P = u.shape
+    rho = np.diff(u, axis=1) / np.asarray(k1, dtype=float)[:, None]
+    return float(np.sum(rho**2) / (m * (P - 1)))
 
 
 class CostObjective:
@@ -47,14 +109,88 @@ class CostObjective:
         return np.asarray(self.task.robot.arm_v, dtype=int)
 
     def objective_value(self, w: np.ndarray) -> float:
-        """The NLP's objective: −m_p (``"payload"``) or J · ``cost_scale`` (``"cost"``)."""
+        """The NLP's objective: −m_p (1 − ε Φ) (``"payload"``) or J s (``"cost"``)."""
+        w = np.asarray(w, dtype=float).ravel()
         if self.objective == "payload":
-            return -float(np.asarray(w).ravel()[0])
+            if not self.smoothed:
+                return -float(w[0])
+            u = self.inverse_dynamics(w)[:, self._arm_v_idx]
+            phi = torque_smoothness(u.T, self.k1[: self.m])
+            return -float(w[0]) * (1.0 - self.torque_smoothing * phi)
         return self.cost(w) * self.cost_scale
+
+    def smoothing_terms(self, w: np.ndarray) -> SmoothingTerms:
+        """Φ and its first derivatives at w (the RNEA derivatives of :meth:`derivatives_at`)."""
+        w = np.asarray(w, dtype=float).ravel()
+        m, P = self.m, self.P
+        mp = float(w[0])
+        d0, d1, tau0, tau1 = self.derivatives_at(w)
+        arm = self._arm_v_idx
+        delta = tau1[:, arm] - tau0[:, arm]  # (P, m): ∂u/∂m_p
+        u = tau0[:, arm] + mp * delta
+        k = self.k1[:m]
+        c = 1.0 / (m * (P - 1))
+        rho = np.diff(u, axis=0) / k
+        beta = np.diff(delta, axis=0) / k
+        pad = np.zeros((1, m))
+        r = np.vstack([pad, rho, pad])
+        g = (2.0 * c / k) * (r[:-1] - r[1:])  # ∂Φ/∂u_j = 2c (ρ_{j−1} − ρ_j) / K₁
+        d = (d0 + mp * (d1 - d0))[:, :, :m, :]  # arm rows come first among the bounded rows
+        D = d.transpose(0, 2, 1, 3).reshape(P, m, 3 * m)
+        return SmoothingTerms(
+            value=float(c * np.sum(rho**2)),
+            d_payload=float(np.sum(g * delta)),
+            d_torque=g,
+            d_z=self._contract(d, g),
+            D=D,
+            rate=rho,
+            payload_rate=beta,
+        )
+
+    def smoothing_hessian(
+        self, w: np.ndarray, lam_f: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+        """The smoothing term's part of ∇²(λ_f f), f = ε m_p Φ, as five pieces.
+
+        Returns
+        -------
+        mu : (P, m) [1/(N·m)]
+            λ_f ε m_p g: weights of the second derivatives of u, added to the torque rows'
+            multipliers by :meth:`DirectTranscription.hessian`.
+        diag : (P, 3m, 3m)
+            The Gauss–Newton (z_j, z_j) blocks, 2 c λ_f ε m_p n_j D̃_jᵀ D̃_j with
+            D̃ = D / K₁ and n_j the intervals next to point j (1 or 2).
+        cross : (P, 3m)
+            (m_p, z_j): λ_f ε (∂Φ/∂z_j + 2 c m_p D̃_jᵀ (β_{j−1} − β_j)), β = ∂ρ/∂m_p.
+        h00 : float
+            (m_p, m_p): λ_f ε (2 ∂Φ/∂m_p + 2 c m_p Σ ‖β‖²).
+        links : (P − 1, 3m, 3m)
+            (z_j, z_{j+1}): −2 c λ_f ε m_p D̃_jᵀ D̃_{j+1}.
+        """
+        w = np.asarray(w, dtype=float).ravel()
+        m, P = self.m, self.P
+        mp = float(w[0])
+        s = float(lam_f) * self.torque_smoothing
+        terms = self.smoothing_terms(w)
+        c2 = 2.0 / (m * (P - 1)) * s * mp
+        Dk = terms.D / self.k1[:m][None, :, None]
+        adjacent = np.full(P, 2.0)
+        adjacent[[0, -1]] = 1.0
+        diag = (c2 * adjacent)[:, None, None] * np.matmul(Dk.transpose(0, 2, 1), Dk)
+        links = -c2 * np.matmul(Dk[:-1].transpose(0, 2, 1), Dk[1:])
+        pad = np.zeros((1, m))
+        b = np.vstack([pad, terms.payload_rate, pad])
+        cross = s * terms.d_z + c2 * np.matmul(
+            Dk.transpose(0, 2, 1), (b[:-1] - b[1:])[:, :, None]
+        ).reshape(P, 3 * m)
+        h00 = 2.0 * s * terms.d_payload + c2 * float(np.sum(terms.payload_rate**2))
+        return s * mp * terms.d_torque, diag, cross, h00, links
 
     def objective_gradient(self, w: np.ndarray) -> tuple[float, np.ndarray]:
         """(objective, its gradient (n_w,)).
 
+        For ``"payload"``: ∂/∂m_p = −1 + ε (Φ + m_p ∂Φ/∂m_p), ∂/∂z_j = ε m_p ∂Φ/∂z_j
+        (:meth:`smoothing_terms`; −1 and 0 without smoothing).
         For ``"cost"``: per point j with weight ω_j, ∂/∂z_j = ω_j ([W₁ q; W₂ v; 0] +
         Dᵀ R u) with D = [∂u/∂q, ∂u/∂v, M] the arm rows of the RNEA derivatives, and
         ∂/∂m_p = Σ ω_j (u₁ − u₀)ᵀ R u (m_p is fixed; given for completeness); all × s⁻¹.
@@ -63,7 +199,16 @@ class CostObjective:
         grad = np.zeros(self.n_w)
         if self.objective == "payload":
             grad[0] = -1.0
-            return -float(w[0]), grad
+            if not self.smoothed:
+                return -float(w[0]), grad
+            eps, mp = self.torque_smoothing, float(w[0])
+            terms = self.smoothing_terms(w)
+            grad[0] += eps * (terms.value + mp * terms.d_payload)
+            dz = eps * mp * terms.d_z
+            grad[self.iq] = dz[:, : self.m]
+            grad[self.iv] = dz[:, self.m : 2 * self.m]
+            grad[self.ia] = dz[:, 2 * self.m :]
+            return -mp * (1.0 - eps * terms.value), grad
         m, P = self.m, self.P
         mp = float(w[0])
         Q, V, A = self._configurations(w)
@@ -94,4 +239,4 @@ class CostObjective:
         return float(wq @ L), grad
 
 
-__all__ = ["CostObjective"]
+__all__ = ["CostObjective", "SmoothingTerms", "torque_smoothness"]

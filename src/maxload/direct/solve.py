@@ -44,7 +44,12 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 from maxload.direct.interrupt import deferred_interrupt, stop_callback
-from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
+from maxload.direct.objective import torque_smoothness
+from maxload.direct.transcription import (
+    DEFAULT_NODES,
+    DEFAULT_TORQUE_SMOOTHING,
+    DirectTranscription,
+)
 from maxload.direct.warm_start import guess_from_direct
 from maxload.errors import InvalidValueError
 from maxload.trajectory import Trajectory, short_repr
@@ -131,6 +136,18 @@ class DirectResult(Trajectory):
     stats : dict
         IPOPT's statistics (iteration counts, timings, return status).
     task_name : str
+    torque_smoothing : float [1]
+        ε of the objective solved, −m_p (1 − ε Φ) (0: the plain maximum payload; see
+        :mod:`maxload.direct.objective`).
+    smoothness : float [1]
+        Φ of the solution's torques: the mean square of their change per interval in
+        units of the stall torques (O(1) when they chatter).
+    joint_limits : dict
+        What the NLP bounded: ``position_limits``, ``velocity_limits`` (enabled) and
+        ``bounded`` (kind → joints), see :mod:`maxload.direct.limits`.
+    active_limits : list of dict
+        The limits the solution touches (``joint``, ``kind``, ``side``, ``bound``,
+        ``points``); empty when none is active.
     """
 
     kind: ClassVar[str] = "direct"
@@ -161,9 +178,18 @@ class DirectResult(Trajectory):
     hessian: str = "finite-difference"
     stats: dict[str, Any] = field(default_factory=dict)
     task_name: str = ""
+    torque_smoothing: float = 0.0
+    smoothness: float = 0.0
+    joint_limits: dict[str, Any] = field(default_factory=dict)
+    active_limits: list[dict] = field(default_factory=list)
 
     def __repr__(self) -> str:
         return short_repr(self, ("success", "status", "payload", "final_time", "method", "nodes"))
+
+    @property
+    def limits_active(self) -> bool:
+        """Some joint position or velocity limit is active at the solution."""
+        return bool(self.active_limits)
 
     @property
     def points(self) -> int:
@@ -214,6 +240,10 @@ class DirectResult(Trajectory):
             "n_variables": int(self.n_variables),
             "n_constraints": int(self.n_constraints),
             "hessian": self.hessian,
+            "torque_smoothing": float(self.torque_smoothing),
+            "smoothness": float(self.smoothness),
+            "joint_limits": dict(self.joint_limits),
+            "active_limits": [dict(x) for x in self.active_limits],
         }
 
 
@@ -346,6 +376,7 @@ def max_payload_direct(
     hessian: Literal["finite-difference", "limited-memory"] = "finite-difference",
     verbose: bool = False,
     ipopt_options: dict[str, Any] | None = None,
+    torque_smoothing: float = DEFAULT_TORQUE_SMOOTHING,
 ) -> DirectResult:
     """The maximum payload by direct transcription and IPOPT (see the module docstring).
 
@@ -373,6 +404,13 @@ def max_payload_direct(
         Let IPOPT print its iterations.
     ipopt_options
         Extra IPOPT options (e.g. ``{"mu_strategy": "monotone"}``).
+    torque_smoothing
+        ε [1] of the smoothed objective −m_p (1 − ε Φ), Φ the mean square torque change
+        per interval in stall torques (:mod:`maxload.direct.objective`); 0 solves the
+        plain maximum payload.  The default :data:`DEFAULT_TORQUE_SMOOTHING` lowers the
+        limit by at most ε Φ* (measured: under 0.02 % on the bundled tasks) and removes
+        the torque chatter that an open-loop replay cannot follow.  Joint position and
+        velocity limits come from the task (``task.direct``, :mod:`maxload.direct.limits`).
 
     Returns
     -------
@@ -386,7 +424,7 @@ def max_payload_direct(
         raise InvalidValueError("tol", tol, "a tolerance > 0")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
         raise InvalidValueError("max_iter", max_iter, "an integer ≥ 1")
-    prob = DirectTranscription(task, nodes, method)
+    prob = DirectTranscription(task, nodes, method, torque_smoothing=torque_smoothing)
     result = solve_transcription(
         prob,
         warm_start,
@@ -450,8 +488,8 @@ def solve_transcription(
     else:
         opts["ipopt"]["hessian_approximation"] = "limited-memory"
     opts["ipopt"].update(ipopt_options or {})
-    # the payload objective stays CasADi's own expression (−m_p), the cost is a callback
-    f = -x[0] if prob.objective == "payload" else f_cb(x)
+    # the plain payload objective stays CasADi's own expression (−m_p), the others are callbacks
+    f = -x[0] if prob.objective == "payload" and not prob.smoothed else f_cb(x)
     name = "max_payload_direct" if prob.objective == "payload" else "min_cost_direct"
     with deferred_interrupt() as interrupt:  # Ctrl-C stops IPOPT, then raises KeyboardInterrupt
         opts["iteration_callback"] = stop_callback(interrupt, prob.n_w, prob.n_g)
@@ -531,6 +569,10 @@ def _package(
         hessian=hessian,
         stats={k: stats[k] for k in keep if k in stats},
         task_name=task.name,
+        torque_smoothing=prob.torque_smoothing,
+        smoothness=torque_smoothness(u, task.actuators.k1),
+        joint_limits=prob.limits.describe(),
+        active_limits=prob.limits.active(q, v),
     )
 
 

@@ -71,12 +71,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from maxload.base_motion import quintic
+from maxload.direct.limits import joint_limit_bounds
 from maxload.direct.objective import CostObjective
+from maxload.direct.structure import Structure
+from maxload.direct.warm_start import transcription_guess
 from maxload.errors import InvalidValueError
-from maxload.indirect.bvp import TPBVPResult, solution_control
-from maxload.indirect.pmp import build_problem
-from maxload.trajectory import Trajectory, same_time
+from maxload.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from maxload.model.robot import Robot
@@ -90,6 +90,12 @@ DEFAULT_NODES = 100
 FD_STEP = 1e-7
 #: NLP objectives: maximise the payload, or minimise Eq. 26's cost at a fixed payload.
 OBJECTIVES = ("payload", "cost")
+#: Default ε of the smoothed payload objective −m_p (1 − ε Φ) [1]
+#: (:mod:`maxload.direct.objective`): lowers the limit by a fraction ε Φ* (measured ≤ 0.02 %
+#: on the bundled tasks) and removes the chattering torques that no replay follows.
+DEFAULT_TORQUE_SMOOTHING = 1e-3
+#: Largest admissible ε [1] (Φ ≤ 4: beyond 1/4 the smoothed payload could change sign).
+MAX_TORQUE_SMOOTHING = 0.25
 
 
 # --------------------------------------------------------------- the problem
@@ -97,7 +103,7 @@ OBJECTIVES = ("payload", "cost")
 MAX_NODES = 100_000
 
 
-class DirectTranscription(CostObjective):
+class DirectTranscription(CostObjective, Structure):
     """The maximum-payload NLP of one task on one mesh (build and inspect; no solving).
 
     Variables ``w = [m_p, z_0, …, z_{P−1}]`` with ``z_j = [q_j, v_j, a_j]`` (3m
@@ -117,6 +123,14 @@ class DirectTranscription(CostObjective):
         Eq. 26's J; see the module docstring).
     payload
         The fixed payload [kg] of ``objective="cost"``.
+    torque_smoothing
+        ε [1] of the smoothed payload objective −m_p (1 − ε Φ)
+        (:mod:`maxload.direct.objective`); default :data:`DEFAULT_TORQUE_SMOOTHING`
+        for ``"payload"``; 0 (the plain −m_p) for ``"cost"``, which it does not apply to.
+    joint_limits
+        Bound the arm's positions (and velocities) at every collocation point by the
+        URDF's limits (:func:`~maxload.direct.limits.joint_limit_bounds`); default
+        the task's ``[direct]`` settings.
 
     Attributes
     ----------
@@ -142,6 +156,8 @@ class DirectTranscription(CostObjective):
         *,
         objective: str = "payload",
         payload: float | None = None,
+        torque_smoothing: float | None = None,
+        joint_limits: bool | None = None,
     ) -> None:
         if method not in METHODS:
             raise InvalidValueError("method", method, f"one of {list(METHODS)}")
@@ -152,6 +168,21 @@ class DirectTranscription(CostObjective):
         ):
             raise InvalidValueError("payload", payload, "a payload ≥ 0 [kg]")
         self.objective = objective
+        if torque_smoothing is None:
+            torque_smoothing = DEFAULT_TORQUE_SMOOTHING if objective == "payload" else 0.0
+        if (
+            isinstance(torque_smoothing, bool)
+            or not isinstance(torque_smoothing, int | float | np.floating | np.integer)
+            or not 0.0 <= float(torque_smoothing) <= MAX_TORQUE_SMOOTHING
+        ):
+            raise InvalidValueError(
+                "torque_smoothing", torque_smoothing, f"a number in [0, {MAX_TORQUE_SMOOTHING}]"
+            )
+        if objective == "cost" and torque_smoothing:
+            raise InvalidValueError(
+                "torque_smoothing", torque_smoothing, "0 with objective='cost' (payload only)"
+            )
+        self.torque_smoothing = float(torque_smoothing)
         if (
             isinstance(nodes, bool)
             or not isinstance(nodes, int | np.integer)
@@ -196,6 +227,11 @@ class DirectTranscription(CostObjective):
         self.R = np.asarray(task.R, dtype=float).reshape(m, m)
         self.cost_scale = 1.0 / float(np.mean(np.diag(self.R)))
         self.quadrature = self._quadrature_weights()
+        # joint limits on the interior points, then the boundary states fixed
+        self.limits = joint_limit_bounds(task, joint_limits)
+        for idx, lo, up in ((self.iq, *self.limits.position), (self.iv, *self.limits.velocity)):
+            self.lbw[idx[1:-1]] = lo
+            self.ubw[idx[1:-1]] = up
         for j, x in ((0, task.x0), (P - 1, task.xf)):
             self.lbw[self.iq[j]] = self.ubw[self.iq[j]] = x[:m]
             self.lbw[self.iv[j]] = self.ubw[self.iv[j]] = x[m:]
@@ -234,84 +270,16 @@ class DirectTranscription(CostObjective):
         rc = (r * nv + c).ravel()
         rc_sym = (np.minimum(r, c) * nv + np.maximum(r, c)).ravel()
         self._cut = np.concatenate([rc, nv * nv + rc, 2 * nv * nv + rc_sym])
-        # the last jacobian's w[1:] and derivative blocks of the 0 kg and 1 kg copies
-        self._jac_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # the last w[1:] with the derivative blocks and torques of the 0 kg and 1 kg copies
+        self._jac_cache: tuple[np.ndarray, ...] | None = None
         self.n_constraint_evals = 0
         self.n_jacobian_evals = 0
         self.n_hessian_evals = 0
 
-    # ------------------------------------------------------------ structure
-    def _build_linear(self) -> None:
-        m, h = self.m, self.h
-        rows: list[np.ndarray] = []
-        cols: list[np.ndarray] = []
-        vals: list[np.ndarray] = []
-        row = 0
-
-        def add(terms: list[tuple[np.ndarray, float]]) -> None:
-            nonlocal row
-            for idx, c in terms:
-                rows.append(row + np.arange(m))
-                cols.append(idx)
-                vals.append(np.full(m, c))
-            row += m
-
-        iq, iv, ia = self.iq, self.iv, self.ia
-        if self.method == "trapezoidal":
-            self.collocation_rows = 2 * m
-            for k in range(self.nodes - 1):
-                add([(iq[k + 1], 1 / h), (iq[k], -1 / h), (iv[k], -0.5), (iv[k + 1], -0.5)])
-                add([(iv[k + 1], 1 / h), (iv[k], -1 / h), (ia[k], -0.5), (ia[k + 1], -0.5)])
-        else:
-            self.collocation_rows = 4 * m
-            for k in range(self.nodes - 1):
-                a, c, b = 2 * k, 2 * k + 1, 2 * k + 2
-                for x, f in ((iq, iv), (iv, ia)):
-                    add(
-                        [
-                            (x[b], 1 / h),
-                            (x[a], -1 / h),
-                            (f[a], -1 / 6),
-                            (f[c], -4 / 6),
-                            (f[b], -1 / 6),
-                        ]
-                    )
-                    add(
-                        [
-                            (x[c], 1 / h),
-                            (x[a], -0.5 / h),
-                            (x[b], -0.5 / h),
-                            (f[a], -1 / 8),
-                            (f[b], 1 / 8),
-                        ]
-                    )
-        self.n_lin = row
-        self._lin_rows = np.concatenate(rows)
-        self._lin_cols = np.concatenate(cols)
-        self._lin_vals = np.concatenate(vals)
-
-    def _build_sparsity(self) -> None:
-        m, P, n_c = self.m, self.P, self.n_c
-        # nonlinear Jacobian block of point j: rows n_c × columns [m_p, q_j, v_j, a_j]
-        zc = np.hstack([self.iq, self.iv, self.ia])  # (P, 3m)
-        cols = np.hstack([np.zeros((P, 1), dtype=int), zc])  # (P, 1 + 3m)
-        r = self.n_lin + n_c * np.arange(P)[:, None] + np.arange(n_c)  # (P, n_c)
-        nl_rows = np.repeat(r[:, :, None], 1 + 3 * m, axis=2)
-        nl_cols = np.repeat(cols[:, None, :], n_c, axis=1)
-        self.jac_rows = np.concatenate([self._lin_rows, nl_rows.ravel()])
-        self.jac_cols = np.concatenate([self._lin_cols, nl_cols.ravel()])
-        # Hessian of the Lagrangian, upper triangle: (m_p, z_j) and the structurally non-zero
-        # entries of the z_j block (τ is linear in a and M does not depend on v)
-        kind = np.repeat([0, 1, 2], m)  # q, v, a
-        ii, jj = np.triu_indices(3 * m)
-        keep = ~((kind[ii] >= 1) & (kind[jj] == 2))
-        if self.objective == "cost":  # ‖u‖²_R couples a with v and a with itself
-            keep[:] = True
-        self._hb_i, self._hb_j = ii[keep], jj[keep]
-        h_rows = [np.zeros((P, 3 * m), dtype=int), zc[:, self._hb_i]]
-        h_cols = [zc, zc[:, self._hb_j]]
-        self.hess_rows = np.hstack(h_rows).ravel()
-        self.hess_cols = np.hstack(h_cols).ravel()
+    @property
+    def smoothed(self) -> bool:
+        """The payload objective carries the torque-smoothing term (ε > 0)."""
+        return self.objective == "payload" and self.torque_smoothing > 0.0
 
     # ------------------------------------------------------------ variables
     def unpack(self, w: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
@@ -329,37 +297,8 @@ class DirectTranscription(CostObjective):
         return w
 
     def initial_guess(self, warm_start: Trajectory | None = None) -> np.ndarray:
-        """w₀: the rest-to-rest quintic from x₀ to x_f at m_p,min, or a previous solution.
-
-        A :class:`~maxload.indirect.bvp.TPBVPResult` is interpolated with solve_bvp's
-        interpolant; its torque (Eq. 32) is turned into accelerations by the
-        reduced dynamics at its payload.  A
-        :class:`~maxload.direct.solve.DirectResult` (``kind == "direct"``: another
-        mesh or scheme) is interpolated by its ``state`` and ``acceleration``.
-        """
-        task, m, t = self.task, self.m, self.t
-        if warm_start is None:
-            s, ds, dds = quintic(t, self.final_time)
-            q0, qf = task.x0[:m], task.xf[:m]
-            d = (qf - q0)[:, None]
-            return self.pack(task.search.payload_min, q0[:, None] + d * s, d * ds, d * dds)
-        if isinstance(warm_start, Trajectory) and warm_start.kind == "direct":
-            x = warm_start.state(t)
-            return self.pack(warm_start.payload, x[:m], x[m:], warm_start.acceleration(t))
-        if isinstance(warm_start, TPBVPResult):
-            if not same_time(warm_start.final_time, self.final_time):
-                raise InvalidValueError(
-                    "warm_start.final_time", warm_start.final_time, f"{self.final_time} s"
-                )
-            y = warm_start.raw.sol(t)
-            q, v = y[:m], y[m : 2 * m]
-            u = solution_control(task, warm_start, t)
-            problem = build_problem(task, warm_start.payload)
-            a = problem.dynamics.evaluate(t, q, v, u, derivatives=False).a
-            return self.pack(warm_start.payload, q, v, a)
-        raise InvalidValueError(
-            "warm_start", type(warm_start).__name__, "a TPBVPResult, a DirectResult or None"
-        )
+        """w₀: :func:`~maxload.direct.warm_start.transcription_guess` on this mesh."""
+        return transcription_guess(self, warm_start)
 
     # ------------------------------------------------------------ evaluation
     def _configurations(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -477,23 +416,36 @@ class DirectTranscription(CostObjective):
         tau[:, : self.m] += self.k2[: self.m] * w[self.iv]
         return np.concatenate([lin, (tau / self.k1).ravel()])
 
+    def derivatives_at(self, w: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``(d₀, d₁, τ₀, τ₁)``: RNEA derivative blocks (P, 3, n_c, m) and torques (P, nv)
+        of the 0 kg and 1 kg copies at w's motion, kept for the next call at the same w[1:]
+        (they do not depend on m_p): the Jacobian, the smoothed objective's gradient and
+        the Hessian at one iterate share one set of Pinocchio calls."""
+        w = np.asarray(w, dtype=float).ravel()
+        cache = self._jac_cache
+        if cache is not None and np.array_equal(cache[0], w[1:]):
+            return cache[1:]
+        Q, V, A = self._configurations(w)
+        r0, r1 = self._robots[0], self._robots[1]
+        tau0 = np.empty((self.P, self._V.shape[1]))
+        tau1 = np.empty_like(tau0)
+        d0 = self._rnea_derivatives(r0, Q, V, A, tau0)
+        d1 = self._rnea_derivatives(r1, Q, V, A, tau1)
+        self._jac_cache = (w[1:].copy(), d0, d1, tau0, tau1)
+        return d0, d1, tau0, tau1
+
     def jacobian(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(g(w), ∂g/∂w values in the order of ``jac_rows``, ``jac_cols``).
 
         The derivatives of the 0 kg and 1 kg copies are kept for a
-        :meth:`hessian` call at the same w (IPOPT asks for both at every iterate).
+        :meth:`hessian` call at the same w (IPOPT asks for both at every iterate)
+        by :meth:`derivatives_at`.
         """
         self.n_jacobian_evals += 1
         w = np.asarray(w, dtype=float).ravel()
         m, P, n_c = self.m, self.P, self.n_c
         mp = float(w[0])
-        Q, V, A = self._configurations(w)
-        r0, r1 = self._robots[0], self._robots[1]
-        tau0 = np.empty((P, self._V.shape[1]))
-        tau1 = np.empty_like(tau0)
-        d0 = self._rnea_derivatives(r0, Q, V, A, tau0)
-        d1 = self._rnea_derivatives(r1, Q, V, A, tau1)
-        self._jac_cache = (w[1:].copy(), d0, d1)
+        d0, d1, tau0, tau1 = self.derivatives_at(w)
         t0, t1 = tau0[:, self.rows], tau1[:, self.rows]
         tau = t0 + mp * (t1 - t0)
         blocks = np.empty((P, n_c, 1 + 3 * m))
@@ -540,10 +492,18 @@ class DirectTranscription(CostObjective):
             u = self.inverse_dynamics(w)[:, self._arm_v_idx]
             mu = mu.copy()
             mu[:, :m] += wq[:, None] * (u @ self.R.T)
+        smooth = self.smoothed and float(lam_f) != 0.0
+        tail = np.zeros(0 if not self.smoothed else 1 + (P - 1) * 9 * m * m)
+        if smooth:
+            mu_s, s_diag, s_cross, tail[0], links = self.smoothing_hessian(w, float(lam_f))
+            tail[1:] = links.ravel()
+            mu = mu + np.hstack([mu_s, np.zeros((P, n_c - m))])
+            out[:, : 3 * m] = s_cross
+            out[:, 3 * m :] = s_diag[:, self._hb_i, self._hb_j]
         active = np.flatnonzero(np.any(mu, axis=1))
         n_a = active.size
         if n_a == 0:
-            return out.ravel()
+            return np.concatenate([out.ravel(), tail])
         mu = mu[active]
         Q, V, A = self._configurations(w)
         Q, V, A = Q[active], V[active], A[active]
@@ -576,17 +536,18 @@ class DirectTranscription(CostObjective):
         H[:, : 2 * m, 2 * m :] = H[:, 2 * m :, : 2 * m].transpose(0, 2, 1)
         S = H[:, : 2 * m, : 2 * m]
         H[:, : 2 * m, : 2 * m] = 0.5 * (S + S.transpose(0, 2, 1))
-        if cost:
+        if cost or self.smoothed:  # entries of the pattern that τ's second derivatives lack
             H[:, 2 * m :, 2 * m :] = 0.0
+        if cost:
             dm = (d0 + rm.payload * (d1 - d0))[:, :, :m, :]  # (n_a, 3, m, m): arm rows
             D = dm.transpose(0, 2, 1, 3).reshape(n_a, m, 3 * m)
             wa = wq[active]
             H += wa[:, None, None] * np.matmul(D.transpose(0, 2, 1), self.R @ D)
             H[:, :m, :m] += wa[:, None, None] * self.W1
             H[:, m : 2 * m, m : 2 * m] += wa[:, None, None] * self.W2
-        out[active, : 3 * m] = cross
-        out[active, 3 * m :] = H[:, self._hb_i, self._hb_j]
-        return out.ravel()
+        out[active, : 3 * m] += cross
+        out[active, 3 * m :] += H[:, self._hb_i, self._hb_j]
+        return np.concatenate([out.ravel(), tail])
 
     def violation(self, w: np.ndarray) -> float:
         """Largest violation of the (scaled) constraints and variable bounds at w."""
@@ -596,4 +557,12 @@ class DirectTranscription(CostObjective):
         return float(np.max(viol[np.isfinite(viol)]))
 
 
-__all__ = ["DEFAULT_NODES", "FD_STEP", "METHODS", "OBJECTIVES", "DirectTranscription"]
+__all__ = [
+    "DEFAULT_NODES",
+    "DEFAULT_TORQUE_SMOOTHING",
+    "FD_STEP",
+    "MAX_TORQUE_SMOOTHING",
+    "METHODS",
+    "OBJECTIVES",
+    "DirectTranscription",
+]

@@ -1,19 +1,65 @@
-"""Warm starts between the two methods: a TPBVP guess from a direct solution.
+"""Warm starts between the two methods: a TPBVP guess from a direct solution, and back.
 
 The indirect method (:mod:`maxload.indirect`) knows nothing of the direct one;
 a :class:`~maxload.direct.solve.DirectResult` offers itself as a guess through its
 ``tpbvp_guess(problem)`` method, which calls :func:`guess_from_direct` here.
+:func:`transcription_guess` is the other way: the NLP's starting point from a TPBVP
+solution, another direct solution, or the quintic rest-to-rest motion.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from maxload.indirect.pmp import PMPProblem
-from maxload.trajectory import Trajectory
+from maxload.base_motion import quintic
+from maxload.errors import InvalidValueError
+from maxload.indirect.bvp import TPBVPResult, solution_control
+from maxload.indirect.pmp import PMPProblem, build_problem
+from maxload.trajectory import Trajectory, same_time
+
+if TYPE_CHECKING:
+    from maxload.direct.transcription import DirectTranscription
 
 #: Nodes of a guess built from a direct solution (:func:`guess_from_direct`).
 DIRECT_GUESS_NODES = 41
+
+
+def transcription_guess(
+    prob: DirectTranscription, warm_start: Trajectory | None = None
+) -> np.ndarray:
+    """w₀ of a transcription: the rest-to-rest quintic from x₀ to x_f at m_p,min, or a solution.
+
+    A :class:`~maxload.indirect.bvp.TPBVPResult` is interpolated with solve_bvp's
+    interpolant; its torque (Eq. 32) is turned into accelerations by the
+    reduced dynamics at its payload.  A
+    :class:`~maxload.direct.solve.DirectResult` (``kind == "direct"``: another
+    mesh or scheme) is interpolated by its ``state`` and ``acceleration``.
+    """
+    task, m, t = prob.task, prob.m, prob.t
+    if warm_start is None:
+        s, ds, dds = quintic(t, prob.final_time)
+        q0, qf = task.x0[:m], task.xf[:m]
+        d = (qf - q0)[:, None]
+        return prob.pack(task.search.payload_min, q0[:, None] + d * s, d * ds, d * dds)
+    if isinstance(warm_start, Trajectory) and warm_start.kind == "direct":
+        x = warm_start.state(t)
+        return prob.pack(warm_start.payload, x[:m], x[m:], warm_start.acceleration(t))
+    if isinstance(warm_start, TPBVPResult):
+        if not same_time(warm_start.final_time, prob.final_time):
+            raise InvalidValueError(
+                "warm_start.final_time", warm_start.final_time, f"{prob.final_time} s"
+            )
+        y = warm_start.raw.sol(t)
+        q, v = y[:m], y[m : 2 * m]
+        u = solution_control(task, warm_start, t)
+        problem = build_problem(task, warm_start.payload)
+        a = problem.dynamics.evaluate(t, q, v, u, derivatives=False).a
+        return prob.pack(warm_start.payload, q, v, a)
+    raise InvalidValueError(
+        "warm_start", type(warm_start).__name__, "a TPBVPResult, a DirectResult or None"
+    )
 
 
 def guess_from_direct(
@@ -72,4 +118,8 @@ def guess_from_direct(
     return t, y
 
 
-__all__ = ["DIRECT_GUESS_NODES", "guess_from_direct"]
+__all__ = [
+    "DIRECT_GUESS_NODES",
+    "guess_from_direct",
+    "transcription_guess",
+]
