@@ -50,10 +50,10 @@ class SmoothingTerms:
         ∂Φ/∂z_j = D_jᵀ g_j, D_j = ∂u_j/∂[q_j, v_j, a_j].
     D : (P, m, 3m)
         The arm rows of the RNEA derivatives at the iterate's payload.
-    rate : (P − 1, m) [1]
-        ρ_k = (u_{k+1} − u_k) / K₁.
-    payload_rate : (P − 1, m) [1/kg]
-        ∂ρ_k/∂m_p.
+    rate : (P − 1, m) or (P, m) [1]
+        The residuals ρ: (u_{k+1} − u_k) / K₁ (``"rate"``) or u_j / K₁ (``"effort"``).
+    payload_rate : like ``rate`` [1/kg]
+        ∂ρ/∂m_p.
     """
 
     value: float
@@ -65,12 +65,22 @@ class SmoothingTerms:
     payload_rate: np.ndarray
 
 
-def torque_smoothness(u: np.ndarray, k1: np.ndarray) -> float:
-    """Φ of torques ``u`` (m, P) [N·m] at consecutive points, stall torques ``k1`` (m,) [1]."""
+#: Penalties Φ of the smoothed objective: the torque's change per interval, or its size.
+SMOOTHING_KINDS = ("rate", "effort")
+
+
+def torque_smoothness(u: np.ndarray, k1: np.ndarray, kind: str = "rate") -> float:
+    """Φ [1] of torques ``u`` (m, P) [N·m] at consecutive points, stall torques ``k1`` (m,).
+
+    ``"rate"``: the mean square of (u_{k+1} − u_k) / K₁ over the intervals and joints;
+    ``"effort"``: the mean square of u / K₁ over the points and joints.
+    """
     u = np.asarray(u, dtype=float)
     m, P = u.shape
-    rho = np.diff(u, axis=1) / np.asarray(k1, dtype=float)[:, None]
-    return float(np.sum(rho**2) / (m * (P - 1)))
+    k = np.asarray(k1, dtype=float)[:, None]
+    if kind == "effort":
+        return float(np.sum((u / k) ** 2) / (m * P))
+    return float(np.sum((np.diff(u, axis=1) / k) ** 2) / (m * (P - 1)))
 
 
 class CostObjective:
@@ -115,7 +125,7 @@ class CostObjective:
             if not self.smoothed:
                 return -float(w[0])
             u = self.inverse_dynamics(w)[:, self._arm_v_idx]
-            phi = torque_smoothness(u.T, self.k1[: self.m])
+            phi = torque_smoothness(u.T, self.k1[: self.m], self.smoothing)
             return -float(w[0]) * (1.0 - self.torque_smoothing * phi)
         return self.cost(w) * self.cost_scale
 
@@ -129,12 +139,17 @@ class CostObjective:
         delta = tau1[:, arm] - tau0[:, arm]  # (P, m): ∂u/∂m_p
         u = tau0[:, arm] + mp * delta
         k = self.k1[:m]
-        c = 1.0 / (m * (P - 1))
-        rho = np.diff(u, axis=0) / k
-        beta = np.diff(delta, axis=0) / k
-        pad = np.zeros((1, m))
-        r = np.vstack([pad, rho, pad])
-        g = (2.0 * c / k) * (r[:-1] - r[1:])  # ∂Φ/∂u_j = 2c (ρ_{j−1} − ρ_j) / K₁
+        if self.smoothing == "effort":  # residuals ρ_j = u_j / K₁ at the points
+            c = 1.0 / (m * P)
+            rho, beta = u / k, delta / k
+            g = (2.0 * c / k) * rho
+        else:  # residuals ρ_k = (u_{k+1} − u_k) / K₁ on the intervals
+            c = 1.0 / (m * (P - 1))
+            rho = np.diff(u, axis=0) / k
+            beta = np.diff(delta, axis=0) / k
+            pad = np.zeros((1, m))
+            r = np.vstack([pad, rho, pad])
+            g = (2.0 * c / k) * (r[:-1] - r[1:])  # ∂Φ/∂u_j = 2c (ρ_{j−1} − ρ_j) / K₁
         d = (d0 + mp * (d1 - d0))[:, :, :m, :]  # arm rows come first among the bounded rows
         D = d.transpose(0, 2, 1, 3).reshape(P, m, 3 * m)
         return SmoothingTerms(
@@ -172,17 +187,25 @@ class CostObjective:
         mp = float(w[0])
         s = float(lam_f) * self.torque_smoothing
         terms = self.smoothing_terms(w)
-        c2 = 2.0 / (m * (P - 1)) * s * mp
+        effort = self.smoothing == "effort"
+        c2 = 2.0 / (m * (P if effort else P - 1)) * s * mp
         Dk = terms.D / self.k1[:m][None, :, None]
-        adjacent = np.full(P, 2.0)
-        adjacent[[0, -1]] = 1.0
-        diag = (c2 * adjacent)[:, None, None] * np.matmul(Dk.transpose(0, 2, 1), Dk)
-        links = -c2 * np.matmul(Dk[:-1].transpose(0, 2, 1), Dk[1:])
-        pad = np.zeros((1, m))
-        b = np.vstack([pad, terms.payload_rate, pad])
-        cross = s * terms.d_z + c2 * np.matmul(
-            Dk.transpose(0, 2, 1), (b[:-1] - b[1:])[:, :, None]
-        ).reshape(P, 3 * m)
+        DtD = np.matmul(Dk.transpose(0, 2, 1), Dk)
+        if effort:  # ρ_j depends on z_j only: no links between the points
+            diag = c2 * DtD
+            links = np.zeros((P - 1, 3 * m, 3 * m))
+            b_j = terms.payload_rate
+        else:
+            adjacent = np.full(P, 2.0)
+            adjacent[[0, -1]] = 1.0
+            diag = (c2 * adjacent)[:, None, None] * DtD
+            links = -c2 * np.matmul(Dk[:-1].transpose(0, 2, 1), Dk[1:])
+            pad = np.zeros((1, m))
+            b = np.vstack([pad, terms.payload_rate, pad])
+            b_j = b[:-1] - b[1:]
+        cross = s * terms.d_z + c2 * np.matmul(Dk.transpose(0, 2, 1), b_j[:, :, None]).reshape(
+            P, 3 * m
+        )
         h00 = 2.0 * s * terms.d_payload + c2 * float(np.sum(terms.payload_rate**2))
         return s * mp * terms.d_torque, diag, cross, h00, links
 
@@ -239,4 +262,4 @@ class CostObjective:
         return float(wq @ L), grad
 
 
-__all__ = ["CostObjective", "SmoothingTerms", "torque_smoothness"]
+__all__ = ["SMOOTHING_KINDS", "CostObjective", "SmoothingTerms", "torque_smoothness"]

@@ -180,6 +180,7 @@ class DirectResult(Trajectory):
     task_name: str = ""
     torque_smoothing: float = 0.0
     smoothness: float = 0.0
+    smoothing: str = "rate"
     joint_limits: dict[str, Any] = field(default_factory=dict)
     active_limits: list[dict] = field(default_factory=list)
 
@@ -241,6 +242,7 @@ class DirectResult(Trajectory):
             "n_constraints": int(self.n_constraints),
             "hessian": self.hessian,
             "torque_smoothing": float(self.torque_smoothing),
+            "smoothing": self.smoothing,
             "smoothness": float(self.smoothness),
             "joint_limits": dict(self.joint_limits),
             "active_limits": [dict(x) for x in self.active_limits],
@@ -377,6 +379,7 @@ def max_payload_direct(
     verbose: bool = False,
     ipopt_options: dict[str, Any] | None = None,
     torque_smoothing: float = DEFAULT_TORQUE_SMOOTHING,
+    smoothing: Literal["rate", "effort"] = "rate",
 ) -> DirectResult:
     """The maximum payload by direct transcription and IPOPT (see the module docstring).
 
@@ -424,7 +427,9 @@ def max_payload_direct(
         raise InvalidValueError("tol", tol, "a tolerance > 0")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
         raise InvalidValueError("max_iter", max_iter, "an integer ≥ 1")
-    prob = DirectTranscription(task, nodes, method, torque_smoothing=torque_smoothing)
+    prob = DirectTranscription(
+        task, nodes, method, torque_smoothing=torque_smoothing, smoothing=smoothing
+    )
     result = solve_transcription(
         prob,
         warm_start,
@@ -570,7 +575,8 @@ def _package(
         stats={k: stats[k] for k in keep if k in stats},
         task_name=task.name,
         torque_smoothing=prob.torque_smoothing,
-        smoothness=torque_smoothness(u, task.actuators.k1),
+        smoothness=torque_smoothness(u, task.actuators.k1, prob.smoothing),
+        smoothing=prob.smoothing,
         joint_limits=prob.limits.describe(),
         active_limits=prob.limits.active(q, v),
     )

@@ -72,7 +72,7 @@ import numpy as np
 import pinocchio as pin
 
 from maxload.direct.limits import joint_limit_bounds
-from maxload.direct.objective import CostObjective
+from maxload.direct.objective import SMOOTHING_KINDS, CostObjective
 from maxload.direct.structure import Structure
 from maxload.direct.warm_start import transcription_guess
 from maxload.errors import InvalidValueError
@@ -127,6 +127,9 @@ class DirectTranscription(CostObjective, Structure):
         ε [1] of the smoothed payload objective −m_p (1 − ε Φ)
         (:mod:`maxload.direct.objective`); default :data:`DEFAULT_TORQUE_SMOOTHING`
         for ``"payload"``; 0 (the plain −m_p) for ``"cost"``, which it does not apply to.
+    smoothing
+        Φ of the smoothed objective: ``"rate"`` (torque change per interval) or
+        ``"effort"`` (torque size), both in stall torques.
     joint_limits
         Bound the arm's positions (and velocities) at every collocation point by the
         URDF's limits (:func:`~maxload.direct.limits.joint_limit_bounds`); default
@@ -158,6 +161,7 @@ class DirectTranscription(CostObjective, Structure):
         payload: float | None = None,
         torque_smoothing: float | None = None,
         joint_limits: bool | None = None,
+        smoothing: str = "rate",
     ) -> None:
         if method not in METHODS:
             raise InvalidValueError("method", method, f"one of {list(METHODS)}")
@@ -183,6 +187,9 @@ class DirectTranscription(CostObjective, Structure):
                 "torque_smoothing", torque_smoothing, "0 with objective='cost' (payload only)"
             )
         self.torque_smoothing = float(torque_smoothing)
+        if smoothing not in SMOOTHING_KINDS:
+            raise InvalidValueError("smoothing", smoothing, f"one of {list(SMOOTHING_KINDS)}")
+        self.smoothing = smoothing
         if (
             isinstance(nodes, bool)
             or not isinstance(nodes, int | np.integer)
