@@ -27,7 +27,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("trajectory",),
     ("indirect",),
     ("direct",),
-    ("verification",),
+    ("verification", "replay"),
     ("search",),
     ("results",),
     ("show",),

@@ -18,7 +18,9 @@ for Case 1.  It evaluates the base motion once per call for control and dynamics
 uses scalar fast paths that give the same numbers as the plain version bit for bit.
 
 Direct solutions (:func:`verify_direct`): the torque the scheme assumes between the
-collocation points, integrated interval by interval.
+collocation points, integrated interval by interval; on an open-loop unstable arm the
+replay restarts from the solution's state where the linearised growth since the last
+restart reaches :data:`~maxload.replay.SEGMENT_GROWTH` (:mod:`maxload.replay` says why).
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from scipy.interpolate import PPoly
 from maxload.dynamics import _index_slice, _solve
 from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.pmp import PMPProblem, build_problem
+from maxload.replay import SEGMENT_GROWTH, replay_growth
 
 if TYPE_CHECKING:
     from maxload.direct.solve import DirectResult
@@ -385,15 +388,45 @@ class DirectVerification(Verification):
         torques at the collocation points [1].
     point_base_bound_violation : float
         The same for the base drive (0 when the task gives no base bounds) [1].
+    segment_error : float [rad, rad/s, m, m/s]
+        The largest end error of the replay segments (:mod:`maxload.replay`): the
+        replay from x₀ (``final_error``) when the arm's linearised growth over the
+        motion stays below :data:`~maxload.replay.SEGMENT_GROWTH`; what ``passed`` judges.
+    segments : int
+        Replay segments (1: the plain replay from x₀).
+    growth : float [1]
+        ‖Φ(t_f, 0)‖₂, the linearised open-loop growth along the solution.
+    unstable_rate : float [1/s]
+        The largest real part of an eigenvalue of ∂f/∂x along the solution.
+    predicted_error : float [rad, rad/s, m, m/s]
+        The first-order final error of the plain replay predicted from the defects
+        and the growth (:mod:`maxload.replay`, Eq. 1).
+    max_defect : float [rad, rad/s, m, m/s]
+        The largest local error of one mesh interval replayed from the solution's state.
     """
 
     point_bound_violation: float = 0.0
     point_base_bound_violation: float = 0.0
+    segment_error: float = np.inf
+    segments: int = 0
+    growth: float = np.nan
+    unstable_rate: float = np.nan
+    predicted_error: float = np.nan
+    max_defect: float = np.nan
 
     def to_dict(self) -> dict:
         out = super().to_dict()
-        out["point_bound_violation"] = float(self.point_bound_violation)
-        out["point_base_bound_violation"] = float(self.point_base_bound_violation)
+        for key in (
+            "point_bound_violation",
+            "point_base_bound_violation",
+            "segment_error",
+            "growth",
+            "unstable_rate",
+            "predicted_error",
+            "max_defect",
+        ):
+            out[key] = float(getattr(self, key))
+        out["segments"] = int(self.segments)
         return out
 
 
@@ -414,6 +447,21 @@ def verify_direct(
     order for the trapezoidal scheme; faster for Hermite–Simpson away from
     switches).
 
+    The tolerance on an open-loop unstable arm.  Gravity makes an arm open-loop
+    unstable: the replay leaves the discrete solution by the scheme's local error on
+    each interval (its *defects*), and those grow with the linearised dynamics, like
+    exp(∫λ dt) for the unstable eigenvalues λ of ∂f/∂x — for any solution, the exact
+    continuous one included.  ``final_tolerance`` is therefore applied to replay
+    *segments* (:mod:`maxload.replay`): the replay restarts from the solution's own
+    state wherever the linearised growth since the last restart would exceed
+    :data:`~maxload.replay.SEGMENT_GROWTH`, and each segment must end within
+    ``final_tolerance`` of the solution.  Where the growth over the whole motion is
+    below that (Case 1: 12, Case 2: 20) there is one segment and this is the plain
+    replay from x₀; on the UR5 on its track (growth ≈ 2e6) a replay from x₀ would
+    need defects of 5e-10, which no mesh gives.  The replay from x₀ is still
+    reported (``final_error``), beside its first-order prediction from the defects
+    and the growth (``predicted_error``), which it matches where the error is small.
+
     Parameters
     ----------
     result
@@ -428,8 +476,10 @@ def verify_direct(
     Returns
     -------
     DirectVerification
-        ``passed`` when the final error is ≤ ``final_tolerance`` and the arm
-        and base bounds hold at the collocation points within
+        ``passed`` when every replay segment ends within ``final_tolerance`` (the
+        final error itself on an arm of growth below
+        :data:`~maxload.replay.SEGMENT_GROWTH`) and the arm and base bounds hold at the
+        collocation points within
         :data:`~maxload.verification.BOUND_TOLERANCE` of the stall torque (the
         fine-grid violations are reported, not judged: they are the
         discretisation's, and shrink with the mesh for the trapezoidal scheme).
@@ -448,6 +498,15 @@ def verify_direct(
         t_k, why = replay
         message = f"forward integration failed at t = {t_k:.4g} s: {why}"
         return DirectVerification(*_failed(m, grid_points, message), np.inf, np.inf)
+    growth = replay_growth(
+        result,
+        rhs,
+        lambda t, x, u: dyn.jacobians(t, x, u)[0],
+        breaks,
+        DIRECT_REPLAY_RTOL,
+        DIRECT_REPLAY_ATOL,
+    )
+    segment_error = _segment_error(rhs, result, breaks, growth.starts, replay)
     u = result.torque(grid)
     own_v = result.state(grid)[m:]
     got = _measure(task, problem, replay, grid, u, own_v)
@@ -463,12 +522,16 @@ def verify_direct(
         vr = dyn.base_states(result.t)[1]
         point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
     passed = (
-        final_error <= final_tolerance
+        segment_error <= final_tolerance
         and point_viol <= BOUND_TOLERANCE
         and point_base <= BOUND_TOLERANCE
     )
+    n_seg = growth.starts.size
     msg = (
-        f"final error {final_error:.2e} (≤ {final_tolerance:g}); bound violation at the "
+        f"replay error {segment_error:.2e} (≤ {final_tolerance:g}) over {n_seg} segment"
+        f"{'s' if n_seg > 1 else ''} of growth ≤ {SEGMENT_GROWTH:g} (from x₀ to t_f: "
+        f"{final_error:.2e}, predicted {growth.predicted_error:.2e}, growth "
+        f"{growth.growth:.3g}); bound violation at the "
         f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
         f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
         f"on the simulated motion, {base_viol:.2e} for the base drive"
@@ -484,4 +547,33 @@ def verify_direct(
         msg,
         point_viol,
         point_base,
+        segment_error,
+        n_seg,
+        growth.growth,
+        growth.unstable_rate,
+        growth.predicted_error,
+        growth.max_defect,
     )
+
+
+def _segment_error(
+    rhs: Callable, result: DirectResult, breaks: np.ndarray, starts: np.ndarray, full: _Replay
+) -> float:
+    """The largest end error of the replays restarted at ``breaks[starts]`` [rad, rad/s].
+
+    Each segment runs from the solution's state at its first node to its last node;
+    with one segment this is the final error of ``full``, the replay from x₀.
+    """
+    if starts.size == 1:
+        return float(np.max(np.abs(full.final_state - result.state(breaks[-1]))))
+    ends = np.append(starts[1:], breaks.size - 1)
+    worst = 0.0
+    for a, b in zip(starts, ends, strict=True):
+        seg = breaks[a : b + 1]
+        out = _replay(
+            rhs, seg, result.state(seg[0]), DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL, seg[-1:]
+        )
+        if not isinstance(out, _Replay):
+            return np.inf
+        worst = max(worst, float(np.max(np.abs(out.final_state - result.state(seg[-1])))))
+    return worst

@@ -9,7 +9,7 @@ solution, another direct solution, or the quintic rest-to-rest motion.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -19,17 +19,15 @@ from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.pmp import PMPProblem, build_problem
 from maxload.trajectory import Trajectory, same_time
 
-if TYPE_CHECKING:
-    from maxload.direct.transcription import DirectTranscription
-
 #: Nodes of a guess built from a direct solution (:func:`guess_from_direct`).
 DIRECT_GUESS_NODES = 41
 
 
-def transcription_guess(
-    prob: DirectTranscription, warm_start: Trajectory | None = None
-) -> np.ndarray:
+def transcription_guess(prob: Any, warm_start: Trajectory | None = None) -> np.ndarray:
     """w₀ of a transcription: the rest-to-rest quintic from x₀ to x_f at m_p,min, or a solution.
+
+    ``prob`` is the :class:`~maxload.direct.transcription.DirectTranscription` (not
+    imported here: it imports this module).
 
     A :class:`~maxload.indirect.bvp.TPBVPResult` is interpolated with solve_bvp's
     interpolant; its torque (Eq. 32) is turned into accelerations by the
