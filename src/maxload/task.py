@@ -186,7 +186,7 @@ class DirectSettings:
     position_limits : bool
         Bound the arm's positions by the URDF's ``<limit lower upper>`` at every point.
     velocity_limits : bool
-        Bound its speeds by ``<limit velocity>`` where that is below the no-load speed.
+        Bound its speeds by ``<limit velocity>`` where the URDF gives one.
     """
 
     position_limits: bool = True

@@ -4,9 +4,13 @@ The URDF's ``<limit lower upper velocity>`` are read by Pinocchio (``lowerPositi
 ``upperPositionLimit``, ``velocityLimit``) and checked on the boundary states when a task
 is loaded (:mod:`maxload.boundary`).  The direct transcription also imposes them along the
 motion: ``lower ≤ q_j ≤ upper`` at every collocation point j, and ``|v_j| ≤ v_max`` where
-the URDF gives a velocity limit that is tighter than the motor's no-load speed K₁ / K₂
-(a slower one is left to the speed–torque line, Eq. 24, which already takes the motor's
-torque to zero there).  They are on by default where the robot has limits; the task's
+the URDF gives a velocity limit.  The speed–torque line (Eq. 24) does not make a velocity
+limit at the no-load speed ω_s = K₁ / K₂ redundant: beyond ω_s it still admits the braking
+torques [−K₁ − K₂ v, K₁ − K₂ v] < 0, so gravity and the other joints can drive a joint
+past it (measured on ``ur5-track-gravity`` without the bounds: 6.3 rad/s against
+limits of 3.15–3.2 rad/s, which are also its motors' ω_s).  ``JointLimits.bounded``
+also lists the joints whose limit is below ω_s.  They are on by default where the robot has
+limits; the task's
 ``[direct]`` table turns them off (``position_limits = false``, ``velocity_limits =
 false``).  With trapezoidal collocation the bounds hold at the points; between them the
 cubic state interpolant may overshoot a bound by O(h²) where the motion touches it.
@@ -123,8 +127,9 @@ def joint_limit_bounds(task: Task, enabled: bool | None = None) -> JointLimits:
         bounded["position"] = [joints[i] for i in np.flatnonzero(has)]
     if use_v:
         speed = np.asarray(model.velocityLimit[robot.arm_v], dtype=float)
-        tighter = speed < TIGHTER_FRACTION * task.actuators.no_load_speed
-        has = np.isfinite(speed) & (speed > 0) & tighter
+        has = np.isfinite(speed) & (speed > 0)
+        tighter = has & (speed < TIGHTER_FRACTION * task.actuators.no_load_speed)
+        bounded["velocity below the no-load speed"] = [joints[i] for i in np.flatnonzero(tighter)]
         v_lo = np.where(has, -speed, -np.inf)
         v_up = np.where(has, speed, np.inf)
         bounded["velocity"] = [joints[i] for i in np.flatnonzero(has)]
