@@ -26,7 +26,7 @@ from maxload.direct.transcription import DEFAULT_TORQUE_SMOOTHING, DirectTranscr
 from maxload.errors import InvalidValueError, TaskError
 from maxload.replay import SEGMENT_GROWTH, expm_stack
 from maxload.task import DirectSettings, task_from_toml
-from maxload.verification import verify_direct
+from maxload.verification import FINAL_ERROR_TOLERANCE, verify_direct
 
 SLOW = pytest.mark.skipif(
     os.environ.get("MAXLOAD_SLOW_TESTS") != "1", reason="slow; set MAXLOAD_SLOW_TESTS=1"
@@ -251,3 +251,60 @@ def test_case1_replay_is_one_segment_and_matches_its_prediction(case1: maxload.T
     assert check.predicted_error == pytest.approx(check.final_error, rel=0.05)
     assert check.passed, check.message
     assert set(check.to_dict()) >= {"segment_error", "growth", "predicted_error", "segments"}
+
+
+#: An inverted pendulum: the single link with gravity 30 m/s² in its plane, swung from
+#: upright (unstable, λ ≈ 5/s) over to the other side in 3 s.
+_PENDULUM = """
+name = "inverted-pendulum"
+final_time = 3.0
+[robot]
+name = "single-link"
+gravity = [-30.0, 0.0, 0.0]
+[boundary]
+q0 = [0.0]
+qf = [3.14159]
+[actuators]
+bound = [10.0]
+[cost]
+R = [1e-4]
+[search]
+payload_min = 0.0
+"""
+
+
+def test_an_unstable_arm_replays_by_segments_not_from_x0() -> None:
+    """Open-loop growth ~1.6e4: the replay from x₀ misses x_f by ~2e-2 (the old criterion
+    fails) exactly as the defects times the growth predict, while every segment of growth
+    ≤ SEGMENT_GROWTH ends within the tolerance; a torque 1 % off fails the segments."""
+    task = task_from_toml(_PENDULUM)
+    res = max_payload_direct(task, 80, method="hermite-simpson")
+    assert res.success, res.message
+    check = verify_direct(res, task)
+    assert check.growth > 10 * SEGMENT_GROWTH
+    assert check.segments >= 2
+    assert check.final_error > FINAL_ERROR_TOLERANCE  # the plain replay from x₀ fails
+    assert check.predicted_error == pytest.approx(check.final_error, rel=0.1)
+    assert check.segment_error <= FINAL_ERROR_TOLERANCE
+    assert check.passed, check.message
+    wrong = dataclasses.replace(res, u=res.u * 1.01)
+    assert not verify_direct(wrong, task).passed
+
+
+@SLOW
+def test_ur5_direct_limit_replays() -> None:
+    """The UR5 on its track with gravity: main's direct answer (trapezoidal, 100 nodes, no
+    smoothing, no joint limits) replays to ~58 rad/s off; with the joint limits, the
+    smoothing and Hermite–Simpson on 200 nodes every replay segment ends within 1e-3
+    (measured 6.0e-4; from x₀ 1.2e-3 against a growth of 2.4e4)."""
+    task = maxload.load_task("ur5-track-gravity")
+    bare = dataclasses.replace(task, direct=DirectSettings(False, False))
+    before = max_payload_direct(bare, 100, torque_smoothing=0.0)
+    assert before.success
+    assert verify_direct(before, bare).final_error > 1.0
+    after = max_payload_direct(task, 200, method="hermite-simpson")
+    assert after.success, after.message
+    assert after.limits_active
+    check = verify_direct(after, task)
+    assert check.passed, check.message
+    assert after.payload <= before.payload

@@ -531,6 +531,9 @@ def _package(
 ) -> DirectResult:
     task, m = prob.task, prob.m
     robot = task.robot
+    # IPOPT relaxes bounds by ~1e-8 (bound_relax_factor): m_p may come back as −1e-8 kg
+    w = w.copy()
+    w[0] = min(max(w[0], prob.lbw[0]), prob.ubw[0])
     mp, q, v, a = prob.unpack(w)
     tau = prob.inverse_dynamics(w)
     u = tau[:, robot.arm_v].T.copy()
