@@ -59,8 +59,11 @@ MIN_REPEATS = 7
 class OldDirectTranscription(DirectTranscription):
     """:class:`~maxload.direct.transcription.DirectTranscription` with its evaluation as it was."""
 
-    def __init__(self, task: maxload.Task, nodes: int = 100, method: str = "trapezoidal") -> None:
-        super().__init__(task, nodes, method)
+    def __init__(
+        self, task: maxload.Task, nodes: int = 100, method: str = "trapezoidal", **_: object
+    ) -> None:
+        # the plain −m_p objective: the evaluation compared here predates the smoothing
+        super().__init__(task, nodes, method, torque_smoothing=0.0)
         # flat indices of the (bounded rows × arm columns) blocks of the nv × nv derivatives
         nv = task.robot.nv
         r, c = np.meshgrid(self.rows, task.robot.arm_v, indexing="ij")
@@ -269,7 +272,7 @@ def _old_library() -> Iterator[None]:
 def old_max_payload_direct(task: maxload.Task, nodes: int) -> DirectResult:
     """``max_payload_direct`` with the old evaluation and glue."""
     with _old_library():
-        return max_payload_direct(task, nodes)
+        return max_payload_direct(task, nodes, torque_smoothing=0.0)
 
 
 # ----------------------------------------------------------------- measuring
@@ -303,7 +306,7 @@ def check_callbacks(
     worst, identical = 0.0, True
     for method in ("trapezoidal", "hermite-simpson"):
         old = OldDirectTranscription(task, nodes, method)
-        new = DirectTranscription(task, nodes, method)
+        new = DirectTranscription(task, nodes, method, torque_smoothing=0.0)
         points = []
         for trial in range(3):
             w = old.initial_guess() + 0.3 * rng.standard_normal(old.n_w)
@@ -358,7 +361,7 @@ def time_callbacks(
 ) -> dict[str, dict[str, list[float]]]:
     """Old and new ``jacobian`` and ``hessian`` (cold and after jacobian) at the solution [s]."""
     old = OldDirectTranscription(task, nodes)
-    new = DirectTranscription(task, nodes)
+    new = DirectTranscription(task, nodes, torque_smoothing=0.0)
     w, lam = solution_point(new, res)
 
     def forget() -> None:
@@ -399,7 +402,7 @@ def main() -> None:
         task = maxload.load_task(name)
         # agreement (the first solves also warm up CasADi, IPOPT and the caches)
         res_old = old_max_payload_direct(task, args.nodes)
-        res_new = max_payload_direct(task, args.nodes)
+        res_new = max_payload_direct(task, args.nodes, torque_smoothing=0.0)
         d_payload = abs(res_new.payload - res_old.payload) / abs(res_old.payload)
         print(
             f"{name}, {args.nodes} nodes: payload old {res_old.payload!r} kg, new "
@@ -428,7 +431,7 @@ def main() -> None:
         solves = _interleaved(
             {
                 "old": lambda task=task: old_max_payload_direct(task, args.nodes),
-                "new": lambda task=task: max_payload_direct(task, args.nodes),
+                "new": lambda task=task: max_payload_direct(task, args.nodes, torque_smoothing=0.0),
             },
             args.repeats,
             1,
