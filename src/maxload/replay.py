@@ -18,8 +18,10 @@ larger with a heavy payload on a light wrist), and ‖Φ(t_f, 0)‖ grows like e
 This is a property of the arm and the motion, not of the solution: even the exact
 continuous optimum, replayed from a state rounded to 1e-16, ends ‖Φ(t_f, 0)‖·1e-16 away.
 Measured (100 trapezoidal nodes): Case 1, ‖Φ(t_f, 0)‖ = 12 and (1) predicts the replay's
-6.64e-4 to three digits; the UR5 on its track, ‖Φ(t_f, 0)‖ ≈ 2e6, so a final error below
-1e-3 would need defects below 5e-10 on every interval — no mesh gives that.
+6.64e-4 to three digits; the UR5 on its track without joint limits, ‖Φ(t_f, 0)‖ ≈ 2e6, so a
+final error below 1e-3 would need defects below 5e-10 on every interval — no mesh gives
+that (with the limits 2.4e4; Hermite–Simpson on 200 nodes then ends 1.2e-3 away from x₀,
+as (1) predicts, and passes the segments with 6.0e-4: ``docs/direct-replay.md``).
 
 The package's criterion (:func:`replay_segments`): the replay restarts from the solution's
 own state wherever the linearised growth since the last restart would exceed

@@ -457,8 +457,9 @@ def verify_direct(
     :data:`~maxload.replay.SEGMENT_GROWTH`, and each segment must end within
     ``final_tolerance`` of the solution.  Where the growth over the whole motion is
     below that (Case 1: 12, Case 2: 20) there is one segment and this is the plain
-    replay from x₀; on the UR5 on its track (growth ≈ 2e6) a replay from x₀ would
-    need defects of 5e-10, which no mesh gives.  The replay from x₀ is still
+    replay from x₀; on the UR5 on its track without joint limits (growth ≈ 2e6) a
+    replay from x₀ would need defects of 5e-10, which no mesh gives
+    (``docs/direct-replay.md``).  The replay from x₀ is still
     reported (``final_error``), beside its first-order prediction from the defects
     and the growth (``predicted_error``), which it matches where the error is small.
 

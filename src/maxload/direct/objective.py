@@ -23,8 +23,10 @@ units of the stall torque: ≤ 4, O(1) for a torque that chatters, and O(1/P) fo
 that switches a few times (a switch across one interval costs 4 / (m (P − 1))).  The
 penalty is relative to the payload, so its effect on the limit is bounded independently
 of the task's size: with w* the unsmoothed optimum, m_p* (1 − ε Φ(w*)) ≤ m_p (1 − ε Φ)
-≤ m_p, so the payload drops by at most a fraction ε Φ(w*) ≤ 4 ε, and by ε Φ(w*) ≈ 1e-5
-for a handful of switches on 100 nodes at the default ε = 1e-3.
+≤ m_p, so the payload drops by at most a fraction ε Φ(w*) ≤ 4 ε: at the default ε = 1e-3
+and 100 nodes 2e-5 on Case 1 (Φ* = 0.024) and 8e-5 on Case 2 (Φ* = 0.081); measured
+6e-7 and 1e-5 (``docs/direct-replay.md``).  ``"effort"`` penalises the torque's size
+instead, Φ = 1/(m P) Σ_j Σ_i (u_{i,j} / K₁ᵢ)² (measured: no better for the replay).
 """
 
 from __future__ import annotations

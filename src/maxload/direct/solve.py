@@ -411,8 +411,9 @@ def max_payload_direct(
         ε [1] of the smoothed objective −m_p (1 − ε Φ), Φ the mean square torque change
         per interval in stall torques (:mod:`maxload.direct.objective`); 0 solves the
         plain maximum payload.  The default :data:`DEFAULT_TORQUE_SMOOTHING` lowers the
-        limit by at most ε Φ* (measured: under 0.02 % on the bundled tasks) and removes
-        the torque chatter that an open-loop replay cannot follow.  Joint position and
+        limit by at most the fraction ε Φ* (measured: 6e-7 on Case 1, 1e-5 on Case 2) and
+        removes the torque chatter that an open-loop replay cannot follow
+        (``docs/direct-replay.md``).  Joint position and
         velocity limits come from the task (``task.direct``, :mod:`maxload.direct.limits`).
 
     Returns

@@ -91,8 +91,8 @@ FD_STEP = 1e-7
 #: NLP objectives: maximise the payload, or minimise Eq. 26's cost at a fixed payload.
 OBJECTIVES = ("payload", "cost")
 #: Default ε of the smoothed payload objective −m_p (1 − ε Φ) [1]
-#: (:mod:`maxload.direct.objective`): lowers the limit by a fraction ε Φ* (measured ≤ 0.02 %
-#: on the bundled tasks) and removes the chattering torques that no replay follows.
+#: (:mod:`maxload.direct.objective`): lowers the limit by at most the fraction ε Φ* (measured
+#: 6e-7 on Case 1, 1e-5 on Case 2) and removes the chattering torques (``docs/direct-replay.md``).
 DEFAULT_TORQUE_SMOOTHING = 1e-3
 #: Largest admissible ε [1] (Φ ≤ 4: beyond 1/4 the smoothed payload could change sign).
 MAX_TORQUE_SMOOTHING = 0.25
