@@ -133,7 +133,8 @@ class DirectTranscription(CostObjective, Structure):
     joint_limits
         Bound the arm's positions (and velocities) at every collocation point by the
         URDF's limits (:func:`~maxload.direct.limits.joint_limit_bounds`); default
-        the task's ``[direct]`` settings.
+        the task's ``[direct]`` settings for ``"payload"``, off for ``"cost"`` (the
+        TPBVP it stands for has no state bounds).
 
     Attributes
     ----------
@@ -235,6 +236,10 @@ class DirectTranscription(CostObjective, Structure):
         self.cost_scale = 1.0 / float(np.mean(np.diag(self.R)))
         self.quadrature = self._quadrature_weights()
         # joint limits on the interior points, then the boundary states fixed
+        # (not for "cost": the indirect method's TPBVP, whose costates its multipliers give,
+        # has no state bounds)
+        if joint_limits is None and objective == "cost":
+            joint_limits = False
         self.limits = joint_limit_bounds(task, joint_limits)
         for idx, lo, up in ((self.iq, *self.limits.position), (self.iv, *self.limits.velocity)):
             self.lbw[idx[1:-1]] = lo
