@@ -213,6 +213,7 @@ def run_search(
 def run_direct(args: argparse.Namespace, task: Task) -> DirectRun:
     """Solve the maximum-payload NLP and replay it; progress on stderr."""
     from maxload.direct.nlp import max_payload_direct
+    from maxload.replay import SEGMENT_GROWTH
     from maxload.verification import verify_direct
 
     note(f"direct method on {task.name}: {args.scheme} collocation, {args.nodes} nodes, IPOPT ...")
@@ -226,7 +227,8 @@ def run_direct(args: argparse.Namespace, task: Task) -> DirectRun:
         ver = verify_direct(res, task)
         timings["verification"] = time.perf_counter() - started
         note(
-            f"  open-loop replay: final error {ver.final_error:.2e}, "
+            f"  open-loop replay: final error {ver.final_error:.2e}, {ver.segments} segment(s) "
+            f"of growth ≤ {SEGMENT_GROWTH:g}: {ver.segment_error:.2e}, "
             + ("passed" if ver.passed else "FAILED")
         )
     return res, ver, timings
@@ -252,8 +254,8 @@ def replay_miss(res: DirectResult, ver: DirectVerification | None) -> str | None
 
     return (
         f"IPOPT solved the NLP (m_p = {res.payload:.4g} kg) but its open-loop replay misses "
-        f"the tolerance: final error {ver.final_error:.3g} (tolerance "
-        f"{FINAL_ERROR_TOLERANCE:g}); {ver.message}"
+        f"the tolerance: replay error {ver.segment_error:.3g} over {ver.segments} segment(s) "
+        f"(tolerance {FINAL_ERROR_TOLERANCE:g}); {ver.message}"
     )
 
 
