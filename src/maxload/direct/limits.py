@@ -129,7 +129,7 @@ def joint_limit_bounds(task: Task, enabled: bool | None = None) -> JointLimits:
         speed = np.asarray(model.velocityLimit[robot.arm_v], dtype=float)
         has = np.isfinite(speed) & (speed > 0)
         tighter = has & (speed < TIGHTER_FRACTION * task.actuators.no_load_speed)
-        bounded["velocity below the no-load speed"] = [joints[i] for i in np.flatnonzero(tighter)]
+        bounded["velocity_below_no_load_speed"] = [joints[i] for i in np.flatnonzero(tighter)]
         v_lo = np.where(has, -speed, -np.inf)
         v_up = np.where(has, speed, np.inf)
         bounded["velocity"] = [joints[i] for i in np.flatnonzero(has)]
