@@ -36,15 +36,18 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from maxload.direct.glue import _casadi_functions
 from maxload.direct.interrupt import deferred_interrupt, stop_callback
 from maxload.direct.objective import torque_smoothness
+from maxload.direct.optima import MultistartRecord, check_starts, direct_claim, multistart_solver
 from maxload.direct.transcription import (
     DEFAULT_NODES,
     DEFAULT_TORQUE_SMOOTHING,
@@ -148,6 +151,9 @@ class DirectResult(Trajectory):
     active_limits : list of dict
         The limits the solution touches (``joint``, ``kind``, ``side``, ``bound``,
         ``points``); empty when none is active.
+    multistart : MultistartRecord or None
+        Every local optimum of a multistarted solve (``starts`` > 1 in
+        :func:`max_payload_direct`); None for a single start.
     """
 
     kind: ClassVar[str] = "direct"
@@ -183,6 +189,7 @@ class DirectResult(Trajectory):
     smoothing: str = "rate"
     joint_limits: dict[str, Any] = field(default_factory=dict)
     active_limits: list[dict] = field(default_factory=list)
+    multistart: MultistartRecord | None = None
 
     def __repr__(self) -> str:
         return short_repr(self, ("success", "status", "payload", "final_time", "method", "nodes"))
@@ -191,6 +198,16 @@ class DirectResult(Trajectory):
     def limits_active(self) -> bool:
         """Some joint position or velocity limit is active at the solution."""
         return bool(self.active_limits)
+
+    @property
+    def starts(self) -> int:
+        """k, the guesses the NLP was solved from (1 without a multistart)."""
+        return 1 if self.multistart is None else int(self.multistart.starts)
+
+    @property
+    def claim(self) -> str:
+        """What :attr:`payload` is: one local optimum, or the best of k (:func:`direct_claim`)."""
+        return direct_claim(self.starts)
 
     @property
     def points(self) -> int:
@@ -246,6 +263,9 @@ class DirectResult(Trajectory):
             "smoothness": float(self.smoothness),
             "joint_limits": dict(self.joint_limits),
             "active_limits": [dict(x) for x in self.active_limits],
+            "starts": self.starts,
+            "claim": self.claim,
+            **({} if self.multistart is None else {"multistart": self.multistart.summary()}),
         }
 
 
@@ -268,104 +288,6 @@ def _piecewise(tp: np.ndarray, y: np.ndarray, method: str, t: float | np.ndarray
     return out[:, 0] if scalar else out
 
 
-# ------------------------------------------------------------- CasADi glue
-def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any, Any]:
-    """CasADi callbacks for g, jac_g, hess_lag and f (imported here: casadi is heavy).
-
-    f is the transcription's objective with its gradient
-    (:meth:`DirectTranscription.objective_gradient`).
-    """
-    import casadi as ca
-
-    def ccs(rows: np.ndarray, cols: np.ndarray, nrow: int, ncol: int) -> tuple[Any, np.ndarray]:
-        order = np.lexsort((rows, cols))
-        colind = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=ncol))])
-        sp = ca.Sparsity(nrow, ncol, colind.tolist(), rows[order].tolist())
-        return sp, order
-
-    jac_sp, jac_order = ccs(prob.jac_rows, prob.jac_cols, prob.n_g, prob.n_w)
-    hess_sp, hess_order = ccs(prob.hess_rows, prob.hess_cols, prob.n_w, prob.n_w)
-    x_sp = ca.Sparsity.dense(prob.n_w, 1)
-    g_sp = ca.Sparsity.dense(prob.n_g, 1)
-    p_sp = ca.Sparsity.dense(0, 1)
-    f_sp = ca.Sparsity.dense(1, 1)
-
-    class _Numpy(ca.Callback):
-        def __init__(
-            self, name: str, ins: list, outs: list, fn: Callable, jacobian: Any = None
-        ) -> None:
-            ca.Callback.__init__(self)
-            self._ins, self._outs, self._fn, self._jacobian = ins, outs, fn, jacobian
-            self.construct(name, {})
-
-        def has_jacobian(self) -> bool:
-            return self._jacobian is not None
-
-        def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> Any:
-            # CasADi asks for d(output)/d(input) of the one-input, one-output g callback
-            xs = ca.MX.sym(inames[0], x_sp)
-            gs = ca.MX.sym(inames[1], self._outs[0])
-            jac = self._jacobian(xs, ca.MX(0, 1))[1]
-            return ca.Function(name, [xs, gs], [jac], inames, onames, opts)
-
-        def get_n_in(self) -> int:
-            return len(self._ins)
-
-        def get_n_out(self) -> int:
-            return len(self._outs)
-
-        def get_sparsity_in(self, i: int) -> Any:
-            return self._ins[i]
-
-        def get_sparsity_out(self, i: int) -> Any:
-            return self._outs[i]
-
-        def eval(self, args: list) -> list:
-            arrays = [np.asarray(a.nonzeros(), dtype=float) for a in args]
-            return [ca.DM(sp, out) for sp, out in zip(self._outs, self._fn(*arrays), strict=True)]
-
-        def has_eval_buffer(self) -> bool:
-            return True
-
-        def eval_buffer(self, args: list, res: list) -> int:
-            # CasADi's nonzero buffers (memoryviews; None for an empty input or an output
-            # nobody asked for): no DM built from, or read into, Python lists
-            arrays = [
-                np.zeros(sp.nnz()) if a is None else np.frombuffer(a, dtype=float)
-                for sp, a in zip(self._ins, args, strict=True)
-            ]
-            for buf, out in zip(res, self._fn(*arrays), strict=True):
-                if buf is not None:
-                    np.frombuffer(buf, dtype=float)[:] = out
-            return 0
-
-    def g_fn(x: np.ndarray) -> list[np.ndarray]:
-        return [prob.constraints(x)]
-
-    def jac_fn(x: np.ndarray, _p: np.ndarray) -> list[np.ndarray]:
-        g, vals = prob.jacobian(x)
-        return [g, vals[jac_order]]
-
-    def hess_fn(
-        x: np.ndarray, _p: np.ndarray, _lam_f: np.ndarray, lam_g: np.ndarray
-    ) -> list[np.ndarray]:
-        return [prob.hessian(x, lam_g, float(_lam_f[0]))[hess_order]]
-
-    def f_fn(x: np.ndarray) -> list[np.ndarray]:
-        return [np.array([prob.objective_value(x)])]
-
-    def grad_fn(x: np.ndarray, _p: np.ndarray) -> list[np.ndarray]:
-        f, grad = prob.objective_gradient(x)
-        return [np.array([f]), grad]
-
-    jac_cb = _Numpy("direct_jac_g", [x_sp, p_sp], [g_sp, jac_sp], jac_fn)
-    g_cb = _Numpy("direct_g", [x_sp], [g_sp], g_fn, jacobian=jac_cb)
-    hess_cb = _Numpy("direct_hess_lag", [x_sp, p_sp, f_sp, g_sp], [hess_sp], hess_fn)
-    grad_cb = _Numpy("direct_grad_f", [x_sp, p_sp], [f_sp, ca.Sparsity.dense(1, prob.n_w)], grad_fn)
-    f_cb = _Numpy("direct_f", [x_sp], [f_sp], f_fn, jacobian=grad_cb)
-    return g_cb, jac_cb, hess_cb, f_cb
-
-
 # ------------------------------------------------------------------- solve
 def max_payload_direct(
     task: Task,
@@ -380,8 +302,18 @@ def max_payload_direct(
     ipopt_options: dict[str, Any] | None = None,
     torque_smoothing: float = DEFAULT_TORQUE_SMOOTHING,
     smoothing: Literal["rate", "effort"] = "rate",
+    starts: int = 1,
+    executor: Executor | None = None,
+    seed: int = 0,
+    guesses: Sequence[Trajectory] = (),
 ) -> DirectResult:
     """The maximum payload by direct transcription and IPOPT (see the module docstring).
+
+    ``starts=1`` (the default) solves once, from ``warm_start`` or the straight line:
+    one local optimum of the NLP.  ``starts=k > 1`` is
+    :func:`maxload.direct.multistart.multistart_direct` (k guesses, coarse screening,
+    the best refined; ``warm_start`` then counts as one of ``guesses``): the best of
+    k local optima, with all of them on :attr:`DirectResult.multistart`.
 
     Parameters
     ----------
@@ -415,12 +347,30 @@ def max_payload_direct(
         removes the torque chatter that an open-loop replay cannot follow
         (``docs/direct-replay.md``).  Joint position and
         velocity limits come from the task (``task.direct``, :mod:`maxload.direct.limits`).
+    starts
+        k, the number of guesses: an integer ≥ 1, and with ``guesses`` ≥ 1 + the
+        guesses given (``warm_start`` included).
+    executor
+        With ``starts`` > 1: a :class:`concurrent.futures.Executor` the solves run on
+        (None: one after the other).
+    seed
+        With ``starts`` > 1: seed of the via configurations.
+    guesses
+        With ``starts`` > 1: more guesses (TPBVP or direct solutions).
 
     Returns
     -------
     DirectResult
         Non-convergence is a status (``success = False``), never an exception.
     """
+    given = [*([] if warm_start is None else [warm_start]), *guesses]
+    k = check_starts(starts, 1 + len(given) if guesses or starts != 1 else 1)
+    if k > 1:  # the solver maxload.direct.multistart registered (it imports this module)
+        more = dict(method=method, tol=tol, max_iter=max_iter, hessian=hessian, seed=seed)
+        more.update(torque_smoothing=torque_smoothing, smoothing=smoothing)
+        return multistart_solver()(
+            task, k, nodes, ipopt_options=ipopt_options, executor=executor, guesses=given, **more
+        )
     t_start = time.perf_counter()
     if hessian not in HESSIANS:
         raise InvalidValueError("hessian", hessian, f"one of {list(HESSIANS)}")
@@ -463,15 +413,20 @@ def solve_transcription(
     verbose: bool = False,
     ipopt_options: dict[str, Any] | None = None,
     result_type: type[DirectResult] | None = None,
+    initial: np.ndarray | None = None,
 ) -> DirectResult:
     """Solve a built transcription (either objective) with IPOPT and package the result.
 
     Parameters as :func:`max_payload_direct`; ``result_type`` is the
-    :class:`DirectResult` subclass to build (default DirectResult).
+    :class:`DirectResult` subclass to build (default DirectResult); ``initial`` a
+    ready (n_w,) starting point w₀ (instead of ``warm_start``).
     """
     import casadi as ca
 
-    w0 = np.clip(prob.initial_guess(warm_start), prob.lbw, prob.ubw)
+    w0 = prob.initial_guess(warm_start) if initial is None else np.array(initial, dtype=float)
+    if w0.shape != (prob.n_w,):
+        raise InvalidValueError("initial", w0.shape, f"a vector of {prob.n_w} values")
+    w0 = np.clip(w0, prob.lbw, prob.ubw)
     if prob.objective == "cost":
         w0[0] = prob.lbw[0]
     g_cb, jac_cb, hess_cb, f_cb = _casadi_functions(prob)
