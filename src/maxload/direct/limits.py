@@ -9,11 +9,11 @@ limit at the no-load speed ω_s = K₁ / K₂ redundant: beyond ω_s it still ad
 torques [−K₁ − K₂ v, K₁ − K₂ v] < 0, so gravity and the other joints can drive a joint
 past it (measured on ``ur5-track-gravity`` without the bounds: 6.3 rad/s against
 limits of 3.15–3.2 rad/s, which are also its motors' ω_s).  ``JointLimits.bounded``
-also lists the joints whose limit is below ω_s.  They are on by default where the robot has
-limits; the task's
-``[direct]`` table turns them off (``position_limits = false``, ``velocity_limits =
-false``).  With trapezoidal collocation the bounds hold at the points; between them the
-cubic state interpolant may overshoot a bound by O(h²) where the motion touches it.
+also lists the joints whose limit is below ω_s.  The bounds are on by default where the
+robot has limits; the task's ``[direct]`` table turns them off (``position_limits =
+false``, ``velocity_limits = false``).  They hold at the collocation points; between
+them the cubic state interpolant may overshoot a bound by O(h²) where the motion
+touches it.
 """
 
 from __future__ import annotations

@@ -10,10 +10,10 @@ Torque smoothing
 The maximum-payload optimum is bang-bang, and on the joints whose torque does not
 limit the payload it is not unique: any torque that gets them to x_f in time will do,
 and IPOPT ends on one that switches between its bounds from one collocation point to
-the next.  Such a torque is far from what the scheme integrates exactly (the local
-error per interval is O(1) instead of O(h³)), so an open-loop replay leaves the
-discrete solution at once.  The smoothed objective picks, among (nearly) equal
-payloads, the one with the smallest torque changes:
+the next.  Such a torque is far from what the scheme integrates exactly, and an
+open-loop replay leaves the discrete solution where it switches (on the UR5 task the
+largest defect of one interval is 1.08 rad/s plain, 0.46 smoothed).  The smoothed
+objective picks, among (nearly) equal payloads, the one with the smallest torque changes:
 
     minimise  −m_p (1 − ε Φ),     Φ = 1/(m (P − 1)) Σ_k Σ_i ((u_{i,k+1} − u_{i,k}) / K₁ᵢ)²,
 
