@@ -170,4 +170,36 @@ def replay_growth(
     )
 
 
-__all__ = ["SEGMENT_GROWTH", "ReplayGrowth", "expm_stack", "replay_growth"]
+def segment_error(
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    result: DirectResult,
+    breaks: np.ndarray,
+    starts: np.ndarray,
+    final_state: np.ndarray,
+    rtol: float,
+    atol: float,
+) -> float:
+    """The largest end error of the replays restarted at ``breaks[starts]`` [rad, rad/s].
+
+    Each segment runs, interval by interval (DOP853), from the solution's state at its
+    first node to its last node; with one segment this is the error of ``final_state``,
+    the end of the replay from x₀, against x(t_f).
+    """
+    if starts.size == 1:
+        return float(np.max(np.abs(final_state - result.state(breaks[-1]))))
+    ends = np.append(starts[1:], breaks.size - 1)
+    worst = 0.0
+    for a, b in zip(starts, ends, strict=True):
+        x = result.state(breaks[a])
+        for k in range(a, b):
+            sol = solve_ivp(
+                rhs, (breaks[k], breaks[k + 1]), x, method="DOP853", rtol=rtol, atol=atol
+            )
+            if not sol.success:
+                return np.inf
+            x = sol.y[:, -1]
+        worst = max(worst, float(np.max(np.abs(x - result.state(breaks[b])))))
+    return worst
+
+
+__all__ = ["SEGMENT_GROWTH", "ReplayGrowth", "expm_stack", "replay_growth", "segment_error"]

@@ -21,13 +21,20 @@ Direct solutions (:func:`verify_direct`): the torque the scheme assumes between 
 collocation points, integrated interval by interval; on an open-loop unstable arm the
 replay restarts from the solution's state where the linearised growth since the last
 restart reaches :data:`~maxload.replay.SEGMENT_GROWTH` (:mod:`maxload.replay` says why).
+
+Both also check the answer's own motion (the solution's q, v on the grid) against
+the arm's joint position and speed limits (the URDF's or the task's ``[limits]``):
+the worst excursion of each joint (how far, when) is reported in ``joint_limits``.
+The paper's problem does not impose these limits (the direct NLP does by default,
+:mod:`maxload.direct.limits`), so they do not decide ``passed``; ``limits_respected``
+says whether the motion stays within them.
 """
 
 from __future__ import annotations
 
 from bisect import bisect_right
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,7 +45,9 @@ from scipy.interpolate import PPoly
 from maxload.dynamics import _index_slice, _solve
 from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.pmp import PMPProblem, build_problem
-from maxload.replay import SEGMENT_GROWTH, replay_growth
+from maxload.model.joint_limits import LimitViolation, limit_violations
+from maxload.replay import SEGMENT_GROWTH, replay_growth, segment_error
+from maxload.task import limit_settings
 
 if TYPE_CHECKING:
     from maxload.direct.solve import DirectResult
@@ -81,6 +90,9 @@ class Verification:
         The same for the base drive when the task gives its bounds (else 0).
     grid_points : int
     message : str
+    joint_limits : list of LimitViolation
+        The worst excursion of each joint beyond its position and speed limits
+        along the solution's motion (empty: within every limit).
     """
 
     passed: bool
@@ -91,9 +103,17 @@ class Verification:
     base_bound_violation: float
     grid_points: int
     message: str
+    joint_limits: list[LimitViolation] = field(default_factory=list)
+
+    @property
+    def limits_respected(self) -> bool:
+        """Whether the motion stays within every joint position and speed limit."""
+        return not self.joint_limits
 
     def to_dict(self) -> dict:
         return {
+            "limits_respected": self.limits_respected,
+            "joint_limits": [v.to_dict() for v in self.joint_limits],
             "passed": bool(self.passed),
             "final_error": float(self.final_error),
             "final_state": self.final_state.tolist(),
@@ -310,6 +330,18 @@ def _measure(
     return _Measured(final_error, viol, sim_viol, base_viol)
 
 
+def _limits_along(task: Task, t: np.ndarray, q: np.ndarray, v: np.ndarray) -> list:
+    """The worst joint-limit excursions of the motion (q, v) (m, N) at ``t`` (N,) [s]."""
+    return limit_violations(limit_settings(task).limits, t, q, v)
+
+
+def _limits_note(found: list[LimitViolation]) -> str:
+    """The message's clause on the joint limits."""
+    if not found:
+        return "; joint limits respected"
+    return "; joint limits left: " + ", ".join(v.describe() for v in found)
+
+
 def _failed(m: int, grid_points: int, message: str) -> tuple:
     """The fields of a :class:`Verification` whose forward integration failed."""
     return (False, np.inf, np.full(2 * m, np.nan), np.inf, np.inf, np.inf, grid_points, message)
@@ -341,8 +373,10 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
     replay = _replay(rhs, np.array([0.0, tf]), problem.x0, VERIFY_RTOL, VERIFY_ATOL, nodes)
     if not isinstance(replay, _Replay):
         return Verification(*_failed(m, grid_points, f"forward integration failed: {replay[1]}"))
-    own_v = result.raw.sol(nodes)[m : 2 * m]
+    own = result.raw.sol(nodes)
+    own_v = own[m : 2 * m]
     got = _measure(task, problem, replay, nodes, u_nodes, own_v)
+    limits = _limits_along(task, nodes, own[:m], own_v)
     final_error, viol, sim_viol = (
         got.final_error,
         got.bound_violation,
@@ -357,6 +391,7 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         f"final error {final_error:.2e} (≤ {FINAL_ERROR_TOLERANCE:g}), "
         f"bound violation {viol:.2e} (≤ {BOUND_TOLERANCE:g}) on the solution, "
         f"{sim_viol:.2e} (≤ {SIMULATED_BOUND_TOLERANCE:g}) on the simulated motion"
+        + _limits_note(limits)
     )
     return Verification(
         passed,
@@ -367,6 +402,7 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         got.base_bound_violation,
         nodes.size,
         msg,
+        limits,
     )
 
 
@@ -398,11 +434,9 @@ class DirectVerification(Verification):
         ‖Φ(t_f, 0)‖₂, the linearised open-loop growth along the solution.
     unstable_rate : float [1/s]
         The largest real part of an eigenvalue of ∂f/∂x along the solution.
-    predicted_error : float [rad, rad/s, m, m/s]
-        The first-order final error of the plain replay predicted from the defects
-        and the growth (:mod:`maxload.replay`, Eq. 1).
-    max_defect : float [rad, rad/s, m, m/s]
-        The largest local error of one mesh interval replayed from the solution's state.
+    predicted_error, max_defect : float [rad, rad/s, m, m/s]
+        The plain replay's first-order final error from the defects and the growth
+        (:mod:`maxload.replay`, Eq. 1); the largest defect of one mesh interval.
     """
 
     point_bound_violation: float = 0.0
@@ -448,20 +482,15 @@ def verify_direct(
     switches).
 
     The tolerance on an open-loop unstable arm.  Gravity makes an arm open-loop
-    unstable: the replay leaves the discrete solution by the scheme's local error on
-    each interval (its *defects*), and those grow with the linearised dynamics, like
-    exp(∫λ dt) for the unstable eigenvalues λ of ∂f/∂x — for any solution, the exact
-    continuous one included.  ``final_tolerance`` is therefore applied to replay
-    *segments* (:mod:`maxload.replay`): the replay restarts from the solution's own
-    state wherever the linearised growth since the last restart would exceed
-    :data:`~maxload.replay.SEGMENT_GROWTH`, and each segment must end within
-    ``final_tolerance`` of the solution.  Where the growth over the whole motion is
-    below that (Case 1: 12, Case 2: 20) there is one segment and this is the plain
-    replay from x₀; on the UR5 on its track without joint limits (growth ≈ 2e6) a
-    replay from x₀ would need defects of 5e-10, which no mesh gives
-    (``docs/direct-replay.md``).  The replay from x₀ is still
-    reported (``final_error``), beside its first-order prediction from the defects
-    and the growth (``predicted_error``), which it matches where the error is small.
+    unstable: the replay leaves the solution by the scheme's local errors (its
+    *defects*), which grow like exp(∫λ dt) for the unstable eigenvalues λ of ∂f/∂x —
+    for any solution, the exact one included.  ``final_tolerance`` is therefore
+    applied to replay *segments* (:mod:`maxload.replay`): the replay restarts from the
+    solution's state wherever the linearised growth since the last restart would exceed
+    :data:`~maxload.replay.SEGMENT_GROWTH`, and each segment must end within it.  With
+    growth below that over the whole motion (Case 1: 12, Case 2: 20) this is the plain
+    replay from x₀, still reported (``final_error``) beside its first-order prediction
+    from the defects and the growth (``predicted_error``); ``docs/direct-replay.md``.
 
     Parameters
     ----------
@@ -498,19 +527,19 @@ def verify_direct(
     if not isinstance(replay, _Replay):
         t_k, why = replay
         message = f"forward integration failed at t = {t_k:.4g} s: {why}"
-        return DirectVerification(*_failed(m, grid_points, message), np.inf, np.inf)
-    growth = replay_growth(
-        result,
-        rhs,
-        lambda t, x, u: dyn.jacobians(t, x, u)[0],
-        breaks,
-        DIRECT_REPLAY_RTOL,
-        DIRECT_REPLAY_ATOL,
-    )
-    segment_error = _segment_error(rhs, result, breaks, growth.starts, replay)
+        return DirectVerification(
+            *_failed(m, grid_points, message),
+            point_bound_violation=np.inf,
+            point_base_bound_violation=np.inf,
+        )
+    tols = (DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL)
+    growth = replay_growth(result, rhs, lambda t, x, u: dyn.jacobians(t, x, u)[0], breaks, *tols)
+    seg_error = segment_error(rhs, result, breaks, growth.starts, replay.final_state, *tols)
     u = result.torque(grid)
-    own_v = result.state(grid)[m:]
+    own = result.state(grid)
+    own_v = own[m:]
     got = _measure(task, problem, replay, grid, u, own_v)
+    limits = _limits_along(task, grid, own[:m], own_v)
     final_error, viol, sim_viol = (
         got.final_error,
         got.bound_violation,
@@ -523,19 +552,19 @@ def verify_direct(
         vr = dyn.base_states(result.t)[1]
         point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
     passed = (
-        segment_error <= final_tolerance
+        seg_error <= final_tolerance
         and point_viol <= BOUND_TOLERANCE
         and point_base <= BOUND_TOLERANCE
     )
     n_seg = growth.starts.size
     msg = (
-        f"replay error {segment_error:.2e} (≤ {final_tolerance:g}) over {n_seg} segment"
+        f"replay error {seg_error:.2e} (≤ {final_tolerance:g}) over {n_seg} segment"
         f"{'s' if n_seg > 1 else ''} of growth ≤ {SEGMENT_GROWTH:g} (from x₀ to t_f: "
         f"{final_error:.2e}, predicted {growth.predicted_error:.2e}, growth "
         f"{growth.growth:.3g}); bound violation at the "
         f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
         f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
-        f"on the simulated motion, {base_viol:.2e} for the base drive"
+        f"on the simulated motion, {base_viol:.2e} for the base drive" + _limits_note(limits)
     )
     return DirectVerification(
         passed,
@@ -546,35 +575,13 @@ def verify_direct(
         base_viol,
         grid.size,
         msg,
-        point_viol,
-        point_base,
-        segment_error,
-        n_seg,
-        growth.growth,
-        growth.unstable_rate,
-        growth.predicted_error,
-        growth.max_defect,
+        limits,
+        point_bound_violation=point_viol,
+        point_base_bound_violation=point_base,
+        segment_error=seg_error,
+        segments=n_seg,
+        growth=growth.growth,
+        unstable_rate=growth.unstable_rate,
+        predicted_error=growth.predicted_error,
+        max_defect=growth.max_defect,
     )
-
-
-def _segment_error(
-    rhs: Callable, result: DirectResult, breaks: np.ndarray, starts: np.ndarray, full: _Replay
-) -> float:
-    """The largest end error of the replays restarted at ``breaks[starts]`` [rad, rad/s].
-
-    Each segment runs from the solution's state at its first node to its last node;
-    with one segment this is the final error of ``full``, the replay from x₀.
-    """
-    if starts.size == 1:
-        return float(np.max(np.abs(full.final_state - result.state(breaks[-1]))))
-    ends = np.append(starts[1:], breaks.size - 1)
-    worst = 0.0
-    for a, b in zip(starts, ends, strict=True):
-        seg = breaks[a : b + 1]
-        out = _replay(
-            rhs, seg, result.state(seg[0]), DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL, seg[-1:]
-        )
-        if not isinstance(out, _Replay):
-            return np.inf
-        worst = max(worst, float(np.max(np.abs(out.final_state - result.state(seg[-1])))))
-    return worst

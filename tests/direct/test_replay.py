@@ -145,11 +145,12 @@ def test_bad_smoothing_is_refused(case1: maxload.Task) -> None:
         DirectTranscription(case1, 5, smoothing="jerk")
 
 
-def _tightened(task: maxload.Task, joint: int, lower: float) -> maxload.Task:
-    """A copy of the task whose arm joint ``joint`` has the URDF lower limit ``lower`` [rad]."""
-    robot = task.robot.copy()
-    robot.model.lowerPositionLimit[robot.arm_q[joint]] = lower
-    return dataclasses.replace(task, robot=robot)
+def _tightened(lower: float) -> maxload.Task:
+    """Case 1 with its first arm joint's lower limit replaced by ``lower`` [rad] (``[limits]``)."""
+    from importlib import resources
+
+    text = resources.files("maxload.tasks").joinpath("wheeled-2link.toml").read_text("utf-8")
+    return task_from_toml(text + f"\n[limits]\nlower = {{ joint1 = {lower} }}\n")
 
 
 def test_a_position_limit_bounds_the_direct_motion(case1: maxload.Task) -> None:
@@ -159,8 +160,7 @@ def test_a_position_limit_bounds_the_direct_motion(case1: maxload.Task) -> None:
     free = max_payload_direct(case1, 40)
     assert free.success
     assert free.q[0].min() < lower - 0.1  # the unconstrained motion violates the limit
-    tight = _tightened(case1, 0, lower)
-    assert free.q[0].min() < tight.robot.model.lowerPositionLimit[tight.robot.arm_q[0]]
+    tight = _tightened(lower)
     bounded = max_payload_direct(tight, 40)
     assert bounded.success, bounded.message
     assert bounded.q[0].min() >= lower - LIMIT_SLACK
@@ -188,6 +188,8 @@ def test_joint_limit_bounds_follow_the_urdf_and_the_task() -> None:
     np.testing.assert_array_equal(limits.position[0], model.lowerPositionLimit[robot.arm_q])
     np.testing.assert_array_equal(limits.velocity[1], model.velocityLimit[robot.arm_v])
     assert limits.bounded["velocity"] == list(robot.arm_joints)
+    # a [limits] override of the task replaces the URDF's value in the NLP's bounds too
+    assert joint_limit_bounds(_tightened(-1.2)).position[0][0] == -1.2
     off = joint_limit_bounds(
         dataclasses.replace(
             task, direct=DirectSettings(position_limits=False, velocity_limits=False)

@@ -1,19 +1,22 @@
 """Joint position and velocity limits as bounds of the direct NLP's state variables.
 
-The URDF's ``<limit lower upper velocity>`` are read by Pinocchio (``lowerPositionLimit``,
-``upperPositionLimit``, ``velocityLimit``) and checked on the boundary states when a task
-is loaded (:mod:`maxload.boundary`).  The direct transcription also imposes them along the
-motion: ``lower ≤ q_j ≤ upper`` at every collocation point j, and ``|v_j| ≤ v_max`` where
-the URDF gives a velocity limit.  The speed–torque line (Eq. 24) does not make a velocity
-limit at the no-load speed ω_s = K₁ / K₂ redundant: beyond ω_s it still admits the braking
-torques [−K₁ − K₂ v, K₁ − K₂ v] < 0, so gravity and the other joints can drive a joint
-past it (measured on ``ur5-track-gravity`` without the bounds: 6.3 rad/s against
-limits of 3.15–3.2 rad/s, which are also its motors' ω_s).  ``JointLimits.bounded``
-also lists the joints whose limit is below ω_s.  The bounds are on by default where the
-robot has limits; the task's ``[direct]`` table turns them off (``position_limits =
-false``, ``velocity_limits = false``).  They hold at the collocation points; between
-them the cubic state interpolant may overshoot a bound by O(h²) where the motion
-touches it.
+The arm's limits are the URDF's ``<limit lower upper velocity>`` or the task's
+``[limits]`` overrides (:func:`maxload.task.limit_settings`, with their sources),
+checked on the boundary states when a task is loaded (:mod:`maxload.boundary`).  The
+direct transcription also imposes them along the motion: ``lower ≤ q_j ≤ upper`` at
+every collocation point j, and ``|v_j| ≤ v_max`` where a velocity limit is given.
+
+The speed–torque line (Eq. 24) does not make a velocity limit at the no-load speed
+ω_s = K₁ / K₂ redundant: beyond ω_s it still admits the braking torques
+[−K₁ − K₂ v, K₁ − K₂ v] < 0, so gravity and the other joints can drive a joint past it
+(measured on ``ur5-track-gravity`` without the bounds: 6.3 rad/s against limits of
+3.15–3.2 rad/s, which are also its motors' ω_s).  ``StateBounds.bounded`` also lists
+the joints whose limit is below ω_s.
+
+The bounds are on by default where the arm has limits; the task's ``[direct]`` table
+turns them off (``position_limits = false``, ``velocity_limits = false``).  They hold
+at the collocation points; between them the cubic state interpolant may overshoot a
+bound by O(h²) where the motion touches it.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from maxload.task import limit_settings
 
 if TYPE_CHECKING:
     from maxload.task import Task
@@ -33,7 +38,7 @@ ACTIVE_TOLERANCE = 1e-6
 
 
 @dataclass
-class JointLimits:
+class StateBounds:
     """The state bounds a transcription imposes on the arm (±inf where none).
 
     Attributes
@@ -94,7 +99,7 @@ class JointLimits:
         }
 
 
-def joint_limit_bounds(task: Task, enabled: bool | None = None) -> JointLimits:
+def joint_limit_bounds(task: Task, enabled: bool | None = None) -> StateBounds:
     """The URDF limits of the task's arm as NLP state bounds (see the module docstring).
 
     Parameters
@@ -106,34 +111,33 @@ def joint_limit_bounds(task: Task, enabled: bool | None = None) -> JointLimits:
 
     Returns
     -------
-    JointLimits
+    StateBounds
     """
     robot = task.robot
     m = robot.n_arm
     settings = task.direct
+    limits = limit_settings(task).limits
     use_q = settings.position_limits if enabled is None else bool(enabled)
     use_v = settings.velocity_limits if enabled is None else bool(enabled)
-    model = robot.model
     inf = np.full(m, np.inf)
     q_lo, q_up, v_lo, v_up = -inf, inf.copy(), -inf, inf.copy()
     bounded: dict[str, list[str]] = {"position": [], "velocity": []}
     joints = tuple(robot.arm_joints)
     if use_q:
-        lo = np.asarray(model.lowerPositionLimit[robot.arm_q], dtype=float)
-        up = np.asarray(model.upperPositionLimit[robot.arm_q], dtype=float)
+        lo, up = np.asarray(limits.lower, dtype=float), np.asarray(limits.upper, dtype=float)
         has = np.isfinite(lo) & np.isfinite(up) & (lo < up)
         q_lo = np.where(has, lo, -np.inf)
         q_up = np.where(has, up, np.inf)
         bounded["position"] = [joints[i] for i in np.flatnonzero(has)]
     if use_v:
-        speed = np.asarray(model.velocityLimit[robot.arm_v], dtype=float)
+        speed = np.asarray(limits.velocity, dtype=float)
         has = np.isfinite(speed) & (speed > 0)
         tighter = has & (speed < TIGHTER_FRACTION * task.actuators.no_load_speed)
         bounded["velocity_below_no_load_speed"] = [joints[i] for i in np.flatnonzero(tighter)]
         v_lo = np.where(has, -speed, -np.inf)
         v_up = np.where(has, speed, np.inf)
         bounded["velocity"] = [joints[i] for i in np.flatnonzero(has)]
-    return JointLimits((q_lo, q_up), (v_lo, v_up), joints, use_q, use_v, bounded)
+    return StateBounds((q_lo, q_up), (v_lo, v_up), joints, use_q, use_v, bounded)
 
 
-__all__ = ["ACTIVE_TOLERANCE", "TIGHTER_FRACTION", "JointLimits", "joint_limit_bounds"]
+__all__ = ["ACTIVE_TOLERANCE", "TIGHTER_FRACTION", "StateBounds", "joint_limit_bounds"]
