@@ -119,13 +119,21 @@ def test_direct_answer_beyond_a_tightened_speed_is_reported():
     from maxload.direct import max_payload_direct
     from maxload.verification import verify_direct
 
-    task = single_link(f"[limits]\nvelocity = {{ joint1 = {TIGHT_SPEED} }}\n")
+    # the direct NLP bounds the speed by default (maxload.direct.limits); without the bound
+    # its answer goes beyond the tightened speed, and the verification reports it
+    limits = f"[limits]\nvelocity = {{ joint1 = {TIGHT_SPEED} }}\n"
+    task = single_link(limits + "[direct]\nvelocity_limits = false\n")
     res = max_payload_direct(task, nodes=40)
     assert res.success
     (worst,) = verify_direct(res, task).joint_limits
     assert worst.joint == "joint1" and worst.quantity == "velocity"
     # bang-bang: peak 2 Δθ / T at T/2, within the discretisation of 40 nodes
     assert worst.amount == pytest.approx(2 * DTHETA / T - TIGHT_SPEED, rel=0.05)
+    bounded = single_link(limits)
+    held = max_payload_direct(bounded, nodes=40)
+    assert held.success and held.limits_active
+    assert np.max(np.abs(held.v)) <= TIGHT_SPEED + 1e-6
+    assert held.payload <= res.payload
 
 
 def test_penalty_moves_the_solution_inside_the_limit():
