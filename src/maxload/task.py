@@ -74,6 +74,13 @@ from maxload.model.actuators import DCMotorBounds, bounds_from_table
 from maxload.model.robot import Robot
 from maxload.task_limits import LimitSettings, read_limits
 from maxload.task_robot import read_robot
+from maxload.task_settings import (
+    BASE_CONSTRAINTS,
+    Accuracy,
+    DirectSettings,
+    SearchSettings,
+    SolverSettings,
+)
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 #: Admissible final times [s].
@@ -87,9 +94,6 @@ MAX_NAME_LENGTH = 100
 MAX_DESCRIPTION_LENGTH = 2000
 #: Largest actuator constant or weight [N·m, N·m·s/rad, rad/s, 1].
 MAX_CONSTANT = 1e12
-#: Rules for the base drive's bound (``[solver] base_constraint``): a constraint of the
-#: minimum principle, or the paper's check after solving.
-BASE_CONSTRAINTS = ("pmp", "post-check")
 _TOP_KEYS = {
     "name",
     "description",
@@ -103,6 +107,7 @@ _TOP_KEYS = {
     "accuracy",
     "search",
     "solver",
+    "direct",
     "limits",
 }
 
@@ -118,78 +123,6 @@ def bundled_tasks() -> dict[str, str]:
 
 
 # ----------------------------------------------------------------- the task
-@dataclass(frozen=True)
-class Accuracy:
-    """Eq. 33 settings: weights W_p, W_v (m,) and tolerance ε."""
-
-    Wp: np.ndarray
-    Wv: np.ndarray
-    epsilon: float = 1e-4
-
-
-@dataclass(frozen=True)
-class SearchSettings:
-    """Settings of the Fig. 1 search.
-
-    Attributes
-    ----------
-    payload_min : float [kg]
-        m_p,min, the first payload tried.
-    accuracy : float [kg]
-        e, the width of the final feasible/infeasible bracket.
-    step : float [kg]
-        First jump of the payload.
-    payload_max : float [kg]
-        Give up growing beyond this.
-    final_time_max : float or None [s]
-        t_f,max of the minimum-time search (default: the task's t_f).
-    time_accuracy, time_step : float [s]
-        Bracket width and first jump of the minimum-time search.
-    """
-
-    payload_min: float = 0.0
-    accuracy: float = 0.1
-    step: float = 2.0
-    payload_max: float = 1000.0
-    final_time_max: float | None = None
-    time_accuracy: float = 0.005
-    time_step: float = 0.1
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """solve_bvp settings.
-
-    Attributes
-    ----------
-    tol : float
-        Relative collocation residual tolerance (solve_bvp's ``tol``).
-    max_nodes : int
-        Largest mesh.
-    bound_sensitivity : bool
-        Costate equation with the active-bound term (see :mod:`maxload.indirect.pmp`).
-    base_constraint : str
-        How the base drive's bound (``[base_actuators]``) is treated, one of
-        :data:`BASE_CONSTRAINTS`: ``"pmp"`` (the default) makes it a mixed
-        control–state constraint of the minimum principle, so the TPBVP's optimum
-        keeps the base force within its bound; ``"post-check"`` is the paper's rule:
-        the TPBVP ignores it and the search rejects a solution whose base force
-        leaves it (see :mod:`maxload.indirect.pmp`).
-    warm_nodes : int
-        Warm starts are coarsened to at most this many nodes.  30 by default:
-        solve_bvp refines a coarse guess where it needs to, and a fine one costs
-        every Newton iteration (Fig. 1 on Case 1: 4.5 s at 300, 3.2 s at 60; with
-        the 21-node cold start, 90.7k → 54.1k right-hand-side node evaluations
-        from 60 to 30, on puma-track 49.0k → 39.0k; the same brackets).
-    """
-
-    tol: float = 1e-3
-    max_nodes: int = 1_000
-    bound_sensitivity: bool = True
-    warm_nodes: int = 30
-    base_constraint: str = "pmp"
-
-
 @dataclass
 class Task:
     """A maximum-payload task (see the module docstring for the TOML form).
@@ -219,6 +152,8 @@ class Task:
     final_time : float [s]
     search : SearchSettings
     solver : SolverSettings
+    direct : DirectSettings
+        The direct NLP's joint limits (on by default).
     dynamics : callable or None
         ``dynamics(robot, base_motion, payload)`` builds the reduced dynamics
         the solvers use; None (the default) is
@@ -246,6 +181,7 @@ class Task:
     tool_points: tuple[np.ndarray, np.ndarray] | None = None
     dynamics: Callable[[Robot, BaseMotion, float], Any] | None = None
     actuator_sources: tuple[str, ...] = ()
+    direct: DirectSettings = field(default_factory=DirectSettings)
     base_actuator_sources: tuple[str, ...] = ()
     limits: LimitSettings | None = None
 
@@ -471,6 +407,12 @@ def task_from_dict(
             "base_constraint",
             f"expected one of {list(BASE_CONSTRAINTS)}, got {solver.base_constraint!r}",
         )
+    dt = top.table_of("direct") or TableReader({}, "direct", source)
+    dt.check_unknown(set(DirectSettings.__dataclass_fields__))
+    direct = DirectSettings(
+        position_limits=dt.boolean("position_limits", True),
+        velocity_limits=dt.boolean("velocity_limits", True),
+    )
     return Task(
         name=name,
         description=description,
@@ -490,6 +432,7 @@ def task_from_dict(
         final_time=final_time,
         search=search,
         solver=solver,
+        direct=direct,
         source=source,
         document=copy.deepcopy(doc),
         tool_points=tool_points,

@@ -18,13 +18,16 @@ for Case 1.  It evaluates the base motion once per call for control and dynamics
 uses scalar fast paths that give the same numbers as the plain version bit for bit.
 
 Direct solutions (:func:`verify_direct`): the torque the scheme assumes between the
-collocation points, integrated interval by interval.
+collocation points, integrated interval by interval; on an open-loop unstable arm the
+replay restarts from the solution's state where the linearised growth since the last
+restart reaches :data:`~maxload.replay.SEGMENT_GROWTH` (:mod:`maxload.replay` says why).
 
 Both also check the answer's own motion (the solution's q, v on the grid) against
 the arm's joint position and speed limits (the URDF's or the task's ``[limits]``):
 the worst excursion of each joint (how far, when) is reported in ``joint_limits``.
-Neither the paper's problem nor the NLP imposes these limits, so they do not
-decide ``passed``; ``limits_respected`` says whether the motion stays within them.
+The paper's problem does not impose these limits (the direct NLP does by default,
+:mod:`maxload.direct.limits`), so they do not decide ``passed``; ``limits_respected``
+says whether the motion stays within them.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.control import point_control
 from maxload.indirect.pmp import PMPProblem, build_problem
 from maxload.model.joint_limits import LimitViolation, limit_violations
+from maxload.replay import SEGMENT_GROWTH, replay_growth, segment_error
 from maxload.task import limit_settings
 
 if TYPE_CHECKING:
@@ -427,15 +431,43 @@ class DirectVerification(Verification):
         torques at the collocation points [1].
     point_base_bound_violation : float
         The same for the base drive (0 when the task gives no base bounds) [1].
+    segment_error : float [rad, rad/s, m, m/s]
+        The largest end error of the replay segments (:mod:`maxload.replay`): the
+        replay from x₀ (``final_error``) when the arm's linearised growth over the
+        motion stays below :data:`~maxload.replay.SEGMENT_GROWTH`; what ``passed`` judges.
+    segments : int
+        Replay segments (1: the plain replay from x₀).
+    growth : float [1]
+        ‖Φ(t_f, 0)‖₂, the linearised open-loop growth along the solution.
+    unstable_rate : float [1/s]
+        The largest real part of an eigenvalue of ∂f/∂x along the solution.
+    predicted_error, max_defect : float [rad, rad/s, m, m/s]
+        The plain replay's first-order final error from the defects and the growth
+        (:mod:`maxload.replay`, Eq. 1); the largest defect of one mesh interval.
     """
 
     point_bound_violation: float = 0.0
     point_base_bound_violation: float = 0.0
+    segment_error: float = np.inf
+    segments: int = 0
+    growth: float = np.nan
+    unstable_rate: float = np.nan
+    predicted_error: float = np.nan
+    max_defect: float = np.nan
 
     def to_dict(self) -> dict:
         out = super().to_dict()
-        out["point_bound_violation"] = float(self.point_bound_violation)
-        out["point_base_bound_violation"] = float(self.point_base_bound_violation)
+        for key in (
+            "point_bound_violation",
+            "point_base_bound_violation",
+            "segment_error",
+            "growth",
+            "unstable_rate",
+            "predicted_error",
+            "max_defect",
+        ):
+            out[key] = float(getattr(self, key))
+        out["segments"] = int(self.segments)
         return out
 
 
@@ -456,6 +488,17 @@ def verify_direct(
     order for the trapezoidal scheme; faster for Hermite–Simpson away from
     switches).
 
+    The tolerance on an open-loop unstable arm.  Gravity makes an arm open-loop
+    unstable: the replay leaves the solution by the scheme's local errors (its
+    *defects*), which grow like exp(∫λ dt) for the unstable eigenvalues λ of ∂f/∂x —
+    for any solution, the exact one included.  ``final_tolerance`` is therefore
+    applied to replay *segments* (:mod:`maxload.replay`): the replay restarts from the
+    solution's state wherever the linearised growth since the last restart would exceed
+    :data:`~maxload.replay.SEGMENT_GROWTH`, and each segment must end within it.  With
+    growth below that over the whole motion (Case 1: 12, Case 2: 20) this is the plain
+    replay from x₀, still reported (``final_error``) beside its first-order prediction
+    from the defects and the growth (``predicted_error``); ``docs/direct-replay.md``.
+
     Parameters
     ----------
     result
@@ -470,8 +513,10 @@ def verify_direct(
     Returns
     -------
     DirectVerification
-        ``passed`` when the final error is ≤ ``final_tolerance`` and the arm
-        and base bounds hold at the collocation points within
+        ``passed`` when every replay segment ends within ``final_tolerance`` (the
+        final error itself on an arm of growth below
+        :data:`~maxload.replay.SEGMENT_GROWTH`) and the arm and base bounds hold at the
+        collocation points within
         :data:`~maxload.verification.BOUND_TOLERANCE` of the stall torque (the
         fine-grid violations are reported, not judged: they are the
         discretisation's, and shrink with the mesh for the trapezoidal scheme).
@@ -494,6 +539,9 @@ def verify_direct(
             point_bound_violation=np.inf,
             point_base_bound_violation=np.inf,
         )
+    tols = (DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL)
+    growth = replay_growth(result, rhs, lambda t, x, u: dyn.jacobians(t, x, u)[0], breaks, *tols)
+    seg_error = segment_error(rhs, result, breaks, growth.starts, replay.final_state, *tols)
     u = result.torque(grid)
     own = result.state(grid)
     own_v = own[m:]
@@ -511,12 +559,16 @@ def verify_direct(
         vr = dyn.base_states(result.t)[1]
         point_base = float(np.max(task.base_actuators.violation(result.base_force, vr)))
     passed = (
-        final_error <= final_tolerance
+        seg_error <= final_tolerance
         and point_viol <= BOUND_TOLERANCE
         and point_base <= BOUND_TOLERANCE
     )
+    n_seg = growth.starts.size
     msg = (
-        f"final error {final_error:.2e} (≤ {final_tolerance:g}); bound violation at the "
+        f"replay error {seg_error:.2e} (≤ {final_tolerance:g}) over {n_seg} segment"
+        f"{'s' if n_seg > 1 else ''} of growth ≤ {SEGMENT_GROWTH:g} (from x₀ to t_f: "
+        f"{final_error:.2e}, predicted {growth.predicted_error:.2e}, growth "
+        f"{growth.growth:.3g}); bound violation at the "
         f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
         f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
         f"on the simulated motion, {base_viol:.2e} for the base drive" + _limits_note(limits)
@@ -533,4 +585,10 @@ def verify_direct(
         limits,
         point_bound_violation=point_viol,
         point_base_bound_violation=point_base,
+        segment_error=seg_error,
+        segments=n_seg,
+        growth=growth.growth,
+        unstable_rate=growth.unstable_rate,
+        predicted_error=growth.predicted_error,
+        max_defect=growth.max_defect,
     )

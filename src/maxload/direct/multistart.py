@@ -68,7 +68,11 @@ from maxload.direct.optima import (
 )
 from maxload.direct.solve import DIRECT_TOLERANCE, DirectResult, max_payload_direct
 from maxload.direct.solve import solve_transcription as _solve_transcription
-from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
+from maxload.direct.transcription import (
+    DEFAULT_NODES,
+    DEFAULT_TORQUE_SMOOTHING,
+    DirectTranscription,
+)
 from maxload.errors import InvalidValueError
 from maxload.trajectory import Trajectory, same_time
 
@@ -272,7 +276,8 @@ def _solve_job(job: _Job) -> DirectResult:
     s = job.settings
     if job.kind == "straight":
         return max_payload_direct(task, job.nodes, **s)
-    prob = DirectTranscription(task, job.nodes, s["method"])
+    smooth = {k: s[k] for k in ("torque_smoothing", "smoothing")}
+    prob = DirectTranscription(task, job.nodes, s["method"], **smooth)
     ipopt = {k: s[k] for k in ("tol", "max_iter", "hessian", "ipopt_options")}
     t0 = time.perf_counter()
     if job.kind == "min-cost":
@@ -356,6 +361,8 @@ def multistart_direct(
     guesses: Sequence[Trajectory] = (),
     coarse_nodes: int = COARSE_NODES,
     refine: int = REFINE,
+    torque_smoothing: float = DEFAULT_TORQUE_SMOOTHING,
+    smoothing: str = "rate",
 ) -> DirectResult:
     """The best of ``starts`` local optima of the maximum-payload NLP (module docstring).
 
@@ -382,6 +389,8 @@ def multistart_direct(
         Screening mesh; no screening when ``nodes`` ≤ this.
     refine
         Distinct coarse basins solved again on the task's mesh, ≥ 1.
+    torque_smoothing, smoothing
+        The objective of every solve, as :func:`~maxload.direct.solve.max_payload_direct`.
 
     Returns
     -------
@@ -404,6 +413,8 @@ def multistart_direct(
     settings = dict(
         method=method, tol=tol, max_iter=max_iter, hessian=hessian, ipopt_options=ipopt_options
     )
+    objective = dict(torque_smoothing=torque_smoothing, smoothing=smoothing)
+    settings.update(objective)
     screen = nodes > coarse_nodes
     c_nodes = int(coarse_nodes) if screen else int(nodes)
     c_settings = settings
@@ -417,7 +428,7 @@ def multistart_direct(
     stage = "coarse" if screen else "fine"
     straight = _Job(STRAIGHT, "straight", "fine", int(nodes), settings, **place)
     jobs: list[_Job] = []
-    coarse_prob = DirectTranscription(task, c_nodes, method)
+    coarse_prob = DirectTranscription(task, c_nodes, method, **objective)
     for i, g in enumerate(guesses):
         w0 = coarse_prob.initial_guess(g)
         jobs.append(_Job(f"guess {i + 1}", "w0", stage, c_nodes, c_settings, w0, **place))
@@ -450,7 +461,7 @@ def multistart_direct(
     optima = [_optimum(j, r) for j, r in screened]
     fine: list[tuple[_Job, DirectResult]] = [(straight, first)]
     if screen:
-        fine_prob = DirectTranscription(task, int(nodes), method)
+        fine_prob = DirectTranscription(task, int(nodes), method, **objective)
         chosen = _distinct_best(screened, refine)
         again = [
             dataclasses.replace(

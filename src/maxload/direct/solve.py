@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
@@ -44,9 +44,15 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from maxload.direct.glue import _casadi_functions
 from maxload.direct.interrupt import deferred_interrupt, stop_callback
+from maxload.direct.objective import torque_smoothness
 from maxload.direct.optima import MultistartRecord, check_starts, direct_claim, multistart_solver
-from maxload.direct.transcription import DEFAULT_NODES, DirectTranscription
+from maxload.direct.transcription import (
+    DEFAULT_NODES,
+    DEFAULT_TORQUE_SMOOTHING,
+    DirectTranscription,
+)
 from maxload.direct.warm_start import guess_from_direct
 from maxload.errors import InvalidValueError
 from maxload.trajectory import Trajectory, short_repr
@@ -133,6 +139,18 @@ class DirectResult(Trajectory):
     stats : dict
         IPOPT's statistics (iteration counts, timings, return status).
     task_name : str
+    torque_smoothing : float [1]
+        ε of the objective solved, −m_p (1 − ε Φ) (0: the plain maximum payload; see
+        :mod:`maxload.direct.objective`).
+    smoothness : float [1]
+        Φ of the solution's torques: the mean square of their change per interval in
+        units of the stall torques (O(1) when they chatter).
+    joint_limits : dict
+        What the NLP bounded: ``position_limits``, ``velocity_limits`` (enabled) and
+        ``bounded`` (kind → joints), see :mod:`maxload.direct.limits`.
+    active_limits : list of dict
+        The limits the solution touches (``joint``, ``kind``, ``side``, ``bound``,
+        ``points``); empty when none is active.
     multistart : MultistartRecord or None
         Every local optimum of a multistarted solve (``starts`` > 1 in
         :func:`max_payload_direct`); None for a single start.
@@ -166,10 +184,20 @@ class DirectResult(Trajectory):
     hessian: str = "finite-difference"
     stats: dict[str, Any] = field(default_factory=dict)
     task_name: str = ""
+    torque_smoothing: float = 0.0
+    smoothness: float = 0.0
+    smoothing: str = "rate"
+    joint_limits: dict[str, Any] = field(default_factory=dict)
+    active_limits: list[dict] = field(default_factory=list)
     multistart: MultistartRecord | None = None
 
     def __repr__(self) -> str:
         return short_repr(self, ("success", "status", "payload", "final_time", "method", "nodes"))
+
+    @property
+    def limits_active(self) -> bool:
+        """Some joint position or velocity limit is active at the solution."""
+        return bool(self.active_limits)
 
     @property
     def starts(self) -> int:
@@ -230,6 +258,11 @@ class DirectResult(Trajectory):
             "n_variables": int(self.n_variables),
             "n_constraints": int(self.n_constraints),
             "hessian": self.hessian,
+            "torque_smoothing": float(self.torque_smoothing),
+            "smoothing": self.smoothing,
+            "smoothness": float(self.smoothness),
+            "joint_limits": dict(self.joint_limits),
+            "active_limits": [dict(x) for x in self.active_limits],
             "starts": self.starts,
             "claim": self.claim,
             **({} if self.multistart is None else {"multistart": self.multistart.summary()}),
@@ -255,104 +288,6 @@ def _piecewise(tp: np.ndarray, y: np.ndarray, method: str, t: float | np.ndarray
     return out[:, 0] if scalar else out
 
 
-# ------------------------------------------------------------- CasADi glue
-def _casadi_functions(prob: DirectTranscription) -> tuple[Any, Any, Any, Any]:
-    """CasADi callbacks for g, jac_g, hess_lag and f (imported here: casadi is heavy).
-
-    f is the transcription's objective with its gradient
-    (:meth:`DirectTranscription.objective_gradient`).
-    """
-    import casadi as ca
-
-    def ccs(rows: np.ndarray, cols: np.ndarray, nrow: int, ncol: int) -> tuple[Any, np.ndarray]:
-        order = np.lexsort((rows, cols))
-        colind = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=ncol))])
-        sp = ca.Sparsity(nrow, ncol, colind.tolist(), rows[order].tolist())
-        return sp, order
-
-    jac_sp, jac_order = ccs(prob.jac_rows, prob.jac_cols, prob.n_g, prob.n_w)
-    hess_sp, hess_order = ccs(prob.hess_rows, prob.hess_cols, prob.n_w, prob.n_w)
-    x_sp = ca.Sparsity.dense(prob.n_w, 1)
-    g_sp = ca.Sparsity.dense(prob.n_g, 1)
-    p_sp = ca.Sparsity.dense(0, 1)
-    f_sp = ca.Sparsity.dense(1, 1)
-
-    class _Numpy(ca.Callback):
-        def __init__(
-            self, name: str, ins: list, outs: list, fn: Callable, jacobian: Any = None
-        ) -> None:
-            ca.Callback.__init__(self)
-            self._ins, self._outs, self._fn, self._jacobian = ins, outs, fn, jacobian
-            self.construct(name, {})
-
-        def has_jacobian(self) -> bool:
-            return self._jacobian is not None
-
-        def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> Any:
-            # CasADi asks for d(output)/d(input) of the one-input, one-output g callback
-            xs = ca.MX.sym(inames[0], x_sp)
-            gs = ca.MX.sym(inames[1], self._outs[0])
-            jac = self._jacobian(xs, ca.MX(0, 1))[1]
-            return ca.Function(name, [xs, gs], [jac], inames, onames, opts)
-
-        def get_n_in(self) -> int:
-            return len(self._ins)
-
-        def get_n_out(self) -> int:
-            return len(self._outs)
-
-        def get_sparsity_in(self, i: int) -> Any:
-            return self._ins[i]
-
-        def get_sparsity_out(self, i: int) -> Any:
-            return self._outs[i]
-
-        def eval(self, args: list) -> list:
-            arrays = [np.asarray(a.nonzeros(), dtype=float) for a in args]
-            return [ca.DM(sp, out) for sp, out in zip(self._outs, self._fn(*arrays), strict=True)]
-
-        def has_eval_buffer(self) -> bool:
-            return True
-
-        def eval_buffer(self, args: list, res: list) -> int:
-            # CasADi's nonzero buffers (memoryviews; None for an empty input or an output
-            # nobody asked for): no DM built from, or read into, Python lists
-            arrays = [
-                np.zeros(sp.nnz()) if a is None else np.frombuffer(a, dtype=float)
-                for sp, a in zip(self._ins, args, strict=True)
-            ]
-            for buf, out in zip(res, self._fn(*arrays), strict=True):
-                if buf is not None:
-                    np.frombuffer(buf, dtype=float)[:] = out
-            return 0
-
-    def g_fn(x: np.ndarray) -> list[np.ndarray]:
-        return [prob.constraints(x)]
-
-    def jac_fn(x: np.ndarray, _p: np.ndarray) -> list[np.ndarray]:
-        g, vals = prob.jacobian(x)
-        return [g, vals[jac_order]]
-
-    def hess_fn(
-        x: np.ndarray, _p: np.ndarray, _lam_f: np.ndarray, lam_g: np.ndarray
-    ) -> list[np.ndarray]:
-        return [prob.hessian(x, lam_g, float(_lam_f[0]))[hess_order]]
-
-    def f_fn(x: np.ndarray) -> list[np.ndarray]:
-        return [np.array([prob.objective_value(x)])]
-
-    def grad_fn(x: np.ndarray, _p: np.ndarray) -> list[np.ndarray]:
-        f, grad = prob.objective_gradient(x)
-        return [np.array([f]), grad]
-
-    jac_cb = _Numpy("direct_jac_g", [x_sp, p_sp], [g_sp, jac_sp], jac_fn)
-    g_cb = _Numpy("direct_g", [x_sp], [g_sp], g_fn, jacobian=jac_cb)
-    hess_cb = _Numpy("direct_hess_lag", [x_sp, p_sp, f_sp, g_sp], [hess_sp], hess_fn)
-    grad_cb = _Numpy("direct_grad_f", [x_sp, p_sp], [f_sp, ca.Sparsity.dense(1, prob.n_w)], grad_fn)
-    f_cb = _Numpy("direct_f", [x_sp], [f_sp], f_fn, jacobian=grad_cb)
-    return g_cb, jac_cb, hess_cb, f_cb
-
-
 # ------------------------------------------------------------------- solve
 def max_payload_direct(
     task: Task,
@@ -365,6 +300,8 @@ def max_payload_direct(
     hessian: Literal["finite-difference", "limited-memory"] = "finite-difference",
     verbose: bool = False,
     ipopt_options: dict[str, Any] | None = None,
+    torque_smoothing: float = DEFAULT_TORQUE_SMOOTHING,
+    smoothing: Literal["rate", "effort"] = "rate",
     starts: int = 1,
     executor: Executor | None = None,
     seed: int = 0,
@@ -402,6 +339,14 @@ def max_payload_direct(
         Let IPOPT print its iterations.
     ipopt_options
         Extra IPOPT options (e.g. ``{"mu_strategy": "monotone"}``).
+    torque_smoothing
+        ε [1] of the smoothed objective −m_p (1 − ε Φ), Φ the mean square torque change
+        per interval in stall torques (:mod:`maxload.direct.objective`); 0 solves the
+        plain maximum payload.  The default :data:`DEFAULT_TORQUE_SMOOTHING` lowers the
+        limit by at most the fraction ε Φ* (measured: 6e-7 on Case 1, 1e-5 on Case 2) and
+        removes the torque chatter that an open-loop replay cannot follow
+        (``docs/direct-replay.md``).  Joint position and
+        velocity limits come from the task (``task.direct``, :mod:`maxload.direct.limits`).
     starts
         k, the number of guesses: an integer ≥ 1, and with ``guesses`` ≥ 1 + the
         guesses given (``warm_start`` included).
@@ -422,6 +367,7 @@ def max_payload_direct(
     k = check_starts(starts, 1 + len(given) if guesses or starts != 1 else 1)
     if k > 1:  # the solver maxload.direct.multistart registered (it imports this module)
         more = dict(method=method, tol=tol, max_iter=max_iter, hessian=hessian, seed=seed)
+        more.update(torque_smoothing=torque_smoothing, smoothing=smoothing)
         return multistart_solver()(
             task, k, nodes, ipopt_options=ipopt_options, executor=executor, guesses=given, **more
         )
@@ -432,7 +378,9 @@ def max_payload_direct(
         raise InvalidValueError("tol", tol, "a tolerance > 0")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
         raise InvalidValueError("max_iter", max_iter, "an integer ≥ 1")
-    prob = DirectTranscription(task, nodes, method)
+    prob = DirectTranscription(
+        task, nodes, method, torque_smoothing=torque_smoothing, smoothing=smoothing
+    )
     result = solve_transcription(
         prob,
         warm_start,
@@ -501,8 +449,8 @@ def solve_transcription(
     else:
         opts["ipopt"]["hessian_approximation"] = "limited-memory"
     opts["ipopt"].update(ipopt_options or {})
-    # the payload objective stays CasADi's own expression (−m_p), the cost is a callback
-    f = -x[0] if prob.objective == "payload" else f_cb(x)
+    # the plain payload objective stays CasADi's own expression (−m_p), the others are callbacks
+    f = -x[0] if prob.objective == "payload" and not prob.smoothed else f_cb(x)
     name = "max_payload_direct" if prob.objective == "payload" else "min_cost_direct"
     with deferred_interrupt() as interrupt:  # Ctrl-C stops IPOPT, then raises KeyboardInterrupt
         opts["iteration_callback"] = stop_callback(interrupt, prob.n_w, prob.n_g)
@@ -539,6 +487,9 @@ def _package(
 ) -> DirectResult:
     task, m = prob.task, prob.m
     robot = task.robot
+    # IPOPT relaxes bounds by ~1e-8 (bound_relax_factor): m_p may come back as −1e-8 kg
+    w = w.copy()
+    w[0] = min(max(w[0], prob.lbw[0]), prob.ubw[0])
     mp, q, v, a = prob.unpack(w)
     tau = prob.inverse_dynamics(w)
     u = tau[:, robot.arm_v].T.copy()
@@ -582,6 +533,11 @@ def _package(
         hessian=hessian,
         stats={k: stats[k] for k in keep if k in stats},
         task_name=task.name,
+        torque_smoothing=prob.torque_smoothing,
+        smoothness=torque_smoothness(u, task.actuators.k1, prob.smoothing),
+        smoothing=prob.smoothing,
+        joint_limits=prob.limits.describe(),
+        active_limits=prob.limits.active(q, v),
     )
 
 
