@@ -40,7 +40,8 @@ def solution(task) -> TPBVPResult:
 
 @pytest.fixture(scope="module")
 def search(task):
-    res = max_payload(task)
+    # Fig. 1 from m_p,min: a search long enough to interrupt (direct bracketing needs 2 probes)
+    res = max_payload(task, bracketing="fig1")
     assert res.success
     return res
 
@@ -240,7 +241,7 @@ def test_interrupted_search_resumes_to_the_same_result(tmp_path, task, search):
 
     report.prepare_directory(tmp_path, task, "max-payload")
     with pytest.raises(Stop):
-        max_payload(task, callback=callback)
+        max_payload(task, callback=callback, bracketing="fig1")
     report.write_json(
         tmp_path / report.SUMMARY_FILE,
         report.interrupted_summary(task, checkpoint.probes, checkpoint.bracket),
@@ -258,7 +259,7 @@ def test_interrupted_search_resumes_to_the_same_result(tmp_path, task, search):
         if not any(probe is h for h in history):
             solved.append(probe)
 
-    resumed = max_payload(task, history=history, callback=count_new)
+    resumed = max_payload(task, history=history, callback=count_new, bracketing="fig1")
     assert resumed.payload == search.payload
     assert [p.value for p in resumed.history] == [p.value for p in search.history]
     assert [p.feasible for p in resumed.history] == [p.feasible for p in search.history]
