@@ -1,12 +1,15 @@
-"""Design studies: the maximum payload at many final times, on any executor.
+"""Design studies: the maximum payload (and the minimum time) at many points, on any executor.
 
-One point of a study (a task document and a final time) is the unit of work.
-:func:`run_point` solves one point in whatever process it runs in: it rebuilds
-the task from its document (the document travels, not a robot), re-times it,
+One point of a study (a task document, its final time, the search rule) is the
+unit of work.  :func:`run_point` solves one point in whatever process it runs
+in: it rebuilds the task from its document (the document travels, not a robot),
 runs :func:`~maxload.search.payload.max_payload` with the search rule given
-explicitly, and returns a :class:`SweepRow`.  :func:`sweep` runs the points on
-a :class:`concurrent.futures.Executor` (a process pool, a Dask
-``client.get_executor()``, ...) or one after the other when there is none.
+explicitly, and, when asked, :func:`~maxload.search.min_time.min_time` at the
+point's min-time payload, and returns a :class:`SweepRow`.  :func:`sweep` runs
+the points on a :class:`concurrent.futures.Executor` (a process pool, a Dask
+``client.get_executor()``, ...) or one after the other when there is none; a
+worker process that dies costs only the point it solved, which is run once
+more (see :func:`sweep`).
 
 Where a point's result goes is the caller's choice: a *store* (any picklable
 object with ``prepare(directory, task)`` returning a search callback, and
@@ -18,20 +21,31 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, Future, as_completed
-from dataclasses import asdict, dataclass, field, fields
+from collections import deque
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, CancelledError, Executor, Future
+from concurrent.futures import wait as wait_futures
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
+
+from maxload.search.points import (
+    MIN_TIME_DIRECTORY,
+    POINT_DIRECTORY,
+    WHAT,
+    PointStore,
+    SweepPoint,
+    SweepRow,
+    points_of,
+    points_of_grid,
+)
 
 if TYPE_CHECKING:
-    from maxload.search.payload import PayloadResult, Probe
-    from maxload.task import Task
+    from maxload.search.payload import MinTimeResult, PayloadResult
 
 log = logging.getLogger(__name__)
 
-#: Name of a point's result directory inside the study's: ``tf-<final time>``.
-POINT_DIRECTORY = "tf-{final_time:.6g}"
+#: How often a point is run when the worker solving it dies [1]: once more.
+ATTEMPTS = 2
 
 #: Whether this process is solving a point now, and whether it was told to stop
 #: (see :func:`worker_initializer`).
@@ -59,158 +73,47 @@ def worker_initializer() -> None:
     signal.signal(signal.SIGINT, _on_interrupt)
 
 
-class PointStore(Protocol):
-    """Where :func:`run_point` puts a point's result (picklable: it travels to workers)."""
-
-    def prepare(
-        self, directory: str, task: Task
-    ) -> Callable[[Probe, tuple[float, float]], None] | None:
-        """Make ``directory`` ready; return the search callback (a checkpoint) or None."""
-
-    def write(self, directory: str, result: PayloadResult, task: Task) -> None:
-        """Write the finished search into ``directory``."""
+def _nominal_time(point: SweepPoint) -> float:
+    """The point's final time [s] before its task is built (0 when its document has none)."""
+    if point.final_time is not None:
+        return float(point.final_time)
+    try:
+        return float(point.document.get("final_time", 0.0))
+    except (TypeError, ValueError):
+        return 0.0
 
 
-@dataclass(frozen=True)
-class SweepPoint:
-    """One point of a study: the task document at one final time, and the search rule.
-
-    Attributes
-    ----------
-    document : dict
-        The task document (:attr:`maxload.task.Task.document`).
-    final_time : float [s]
-    source : str
-        Where the document came from (for messages).
-    base_dir : str or None
-        The directory relative paths of the document (its URDF) are resolved in.
-    robust, certify : bool
-        :func:`~maxload.search.payload.max_payload`'s rule (``certify`` only when robust).
-    bracketing : str
-        ``"fig1"`` or ``"direct"``.
-    directory : str or None
-        Where the store writes the point's result.
-    """
-
-    document: dict
-    final_time: float
-    source: str = "<sweep>"
-    base_dir: str | None = None
-    robust: bool = True
-    certify: bool = True
-    bracketing: str = "fig1"
-    directory: str | None = None
-
-    def task(self) -> Task:
-        """The task of this point: rebuilt from the document, at :attr:`final_time`."""
-        from maxload.task import task_from_dict
-
-        base = Path(self.base_dir) if self.base_dir else None
-        task = task_from_dict(self.document, source=self.source, base_dir=base)
-        return task.with_final_time(self.final_time)
+def _fill_max_payload(row: SweepRow, res: PayloadResult) -> None:
+    row.payload = float(res.payload) if res.success else None
+    row.success = bool(res.success)
+    row.status = int(res.status)
+    row.message = res.message
+    row.probes = len(res.history)
+    row.retries = int(res.retries)
+    row.direct_payload = res.direct_payload
+    row.certified = res.certified
+    row.gap = res.gap
+    row.bracket = [float(res.bracket[0]), float(res.bracket[1])]
 
 
-@dataclass
-class SweepRow:
-    """The outcome of one point.
-
-    Attributes
-    ----------
-    final_time : float [s]
-    payload : float or None [kg]
-        None when no payload is feasible (or the point failed).
-    success : bool
-    status : int or None
-        :attr:`PayloadResult.status`; None when the point raised.
-    message : str
-    probes : int
-        Probes the search made.
-    time : float [s]
-        Wall time of the point.
-    directory : str or None
-        The point's result directory (its name, relative to the study's).
-    error : str or None
-        ``"Type: message"`` when the point raised instead of finishing.
-    retries : int
-    direct_payload : float or None [kg]
-        The direct method's limit, when the search solved it.
-    certified : bool or None
-    bracket : [float, float] or None [kg]
-        The final (feasible, infeasible) bracket.
-    """
-
-    final_time: float
-    payload: float | None = None
-    success: bool = False
-    status: int | None = None
-    message: str = ""
-    probes: int = 0
-    time: float = 0.0
-    directory: str | None = None
-    error: str | None = None
-    retries: int = 0
-    direct_payload: float | None = None
-    certified: bool | None = None
-    bracket: list[float] | None = None
-    extra: dict[str, Any] = field(default_factory=dict, repr=False)
-
-    def to_dict(self) -> dict:
-        out = asdict(self)
-        out.pop("extra")
-        if out["bracket"] is None:
-            out.pop("bracket")  # rows written before brackets were recorded have none
-        out.update(self.extra)
-        return out
-
-    @classmethod
-    def from_dict(cls, d: dict) -> SweepRow:
-        """A row from its JSON dict (unknown keys are kept in :attr:`extra`)."""
-        known = {f.name for f in fields(cls)} - {"extra"}
-        return cls(
-            **{k: v for k, v in d.items() if k in known},
-            extra={k: v for k, v in d.items() if k not in known},
-        )
-
-
-def points_of(
-    task: Task,
-    final_times: Iterable[float],
-    *,
-    robust: bool,
-    certify: bool,
-    bracketing: str,
-    directory: str | None = None,
-) -> list[SweepPoint]:
-    """The points of a study of ``task`` at ``final_times`` [s].
-
-    ``directory`` is the study's result directory: each point then gets
-    ``directory/tf-<final time>`` (:data:`POINT_DIRECTORY`).
-    """
-    base_dir = None
-    if task.source and Path(task.source).is_file():
-        base_dir = str(Path(task.source).resolve().parent)
-    return [
-        SweepPoint(
-            document=task.document,
-            final_time=float(tf),
-            source=task.source,
-            base_dir=base_dir,
-            robust=robust,
-            certify=certify,
-            bracketing=bracketing,
-            directory=None
-            if directory is None
-            else str(Path(directory) / POINT_DIRECTORY.format(final_time=float(tf))),
-        )
-        for tf in final_times
-    ]
+def _fill_min_time(row: SweepRow, res: MinTimeResult, alone: bool) -> None:
+    row.min_time = float(res.final_time) if res.success else None
+    row.min_time_payload = float(res.payload)
+    row.min_time_bracket = [float(res.bracket[0]), float(res.bracket[1])]
+    row.min_time_status = int(res.status)
+    if alone:  # only the minimum time was asked: it is the point's answer
+        row.success = bool(res.success)
+        row.status = int(res.status)
+        row.message = res.message
+        row.probes = len(res.history)
 
 
 def run_point(point: SweepPoint, store: PointStore | None = None) -> SweepRow:
-    """The maximum payload at one point; never raises an ``Exception`` (it becomes ``error``).
+    """The answers at one point; never raises an ``Exception`` (it becomes ``error``).
 
     ``KeyboardInterrupt`` is not caught: an interrupted point is no row.
     """
+    from maxload.search.min_time import min_time
     from maxload.search.payload import max_payload
 
     global _solving
@@ -218,35 +121,40 @@ def run_point(point: SweepPoint, store: PointStore | None = None) -> SweepRow:
         raise KeyboardInterrupt
     _solving = True
     started = time.perf_counter()
+    label = point.label
+    if label is None and point.directory is not None:
+        label = Path(point.directory).name
     row = SweepRow(
-        final_time=float(point.final_time),
-        directory=None if point.directory is None else Path(point.directory).name,
+        final_time=_nominal_time(point),
+        directory=label,
+        key=point.key or None,
+        parameters=dict(point.parameters) or None,
     )
     try:
         task = point.task()
-        callback = None
-        if store is not None and point.directory is not None:
-            callback = store.prepare(point.directory, task)
-        res = max_payload(
-            task,
-            callback=callback,
-            robust=point.robust,
-            certify=point.certify and point.robust,
-            bracketing=point.bracketing,
-        )
-        if store is not None and point.directory is not None:
-            store.write(point.directory, res, task)
-        row.payload = float(res.payload) if res.success else None
-        row.success = bool(res.success)
-        row.status = int(res.status)
-        row.message = res.message
-        row.probes = len(res.history)
-        row.retries = int(res.retries)
-        row.direct_payload = res.direct_payload
-        row.certified = res.certified
-        row.bracket = [float(res.bracket[0]), float(res.bracket[1])]
+        row.final_time = float(task.final_time)
+        writes = store is not None and point.directory is not None
+        if "max_payload" in point.what:
+            callback = store.prepare(point.directory, task) if writes else None
+            res = max_payload(
+                task,
+                callback=callback,
+                robust=point.robust,
+                certify=point.certify and point.robust,
+                bracketing=point.bracketing,
+            )
+            if writes:
+                store.write(point.directory, res, task)
+            _fill_max_payload(row, res)
+        if "min_time" in point.what:
+            if point.payload is None:
+                raise ValueError("the minimum-time search needs the point's payload [kg]")
+            mt = min_time(task, float(point.payload), robust=point.robust)
+            if writes and hasattr(store, "write_min_time"):
+                store.write_min_time(str(Path(point.directory) / MIN_TIME_DIRECTORY), mt, task)
+            _fill_min_time(row, mt, alone="max_payload" not in point.what)
     except Exception as exc:  # reported in the row, not raised across processes
-        log.debug("sweep point t_f = %g s failed", point.final_time, exc_info=True)
+        log.debug("sweep point %s failed", point.key or point.final_time, exc_info=True)
         row.error = f"{type(exc).__name__}: {exc}"
         row.message = row.error
     finally:
@@ -255,19 +163,43 @@ def run_point(point: SweepPoint, store: PointStore | None = None) -> SweepRow:
     return row
 
 
+def lost_row(point: SweepPoint, why: str, attempts: int) -> SweepRow:
+    """The row of a point that did not finish: its worker died, or it was never run."""
+    label = point.label
+    if label is None and point.directory is not None:
+        label = Path(point.directory).name
+    return SweepRow(
+        final_time=_nominal_time(point),
+        directory=label,
+        error=why,
+        message=why,
+        key=point.key or None,
+        parameters=dict(point.parameters) or None,
+        attempts=attempts,
+    )
+
+
+def _width(executor: Executor) -> int | None:
+    """How many points the executor runs at once, when it says (process and thread pools)."""
+    n = getattr(executor, "_max_workers", None)
+    return n if isinstance(n, int) and n > 0 else None
+
+
 def sweep(
     points: Sequence[SweepPoint],
     *,
     executor: Executor | None = None,
     store: PointStore | None = None,
     on_row: Callable[[SweepRow], None] | None = None,
+    rebuild: Callable[[], Executor] | None = None,
+    run: Callable[[SweepPoint, PointStore | None], SweepRow] = run_point,
 ) -> list[SweepRow]:
     """Run every point; return the rows in the order they finished.
 
     Parameters
     ----------
     points
-        The points (:func:`points_of`).
+        The points (:func:`points_of`, :func:`points_of_grid`).
     executor
         Where the points run; one after the other in this process when None.
         The executor is not shut down here (its owner does that).
@@ -275,8 +207,26 @@ def sweep(
         Where each point's result goes (see :class:`PointStore`).
     on_row
         Called in this process with each row as it arrives.
+    rebuild
+        Makes a new executor when this one breaks (a process pool whose worker
+        died); the broken one is then the caller's to shut down.  None: the
+        points lost with it are rows with an ``error``.
+    run
+        The work unit (:func:`run_point`; tests substitute one).
 
-    On any exception (Ctrl-C included) the points not yet started are
+    Notes
+    -----
+    On a pool that says how many workers it has (process and thread pools),
+    at most that many points are submitted at a time, so the points lost when
+    a worker dies are the ones running then.  A broken process pool loses every
+    running point; each is charged one death and run again *alone* on the
+    rebuilt pool, so a point that kills its worker a second time is identified
+    exactly and becomes an error row (after :data:`ATTEMPTS` runs), while the
+    others finish.  On Dask the scheduler reruns the tasks of a dead worker
+    itself (``distributed.scheduler.allowed-failures``); a point it gives up
+    on (``KilledWorker``) is an error row.
+
+    On any other exception (Ctrl-C included) the points not yet finished are
     cancelled and the exception propagates; the rows so far went to ``on_row``.
     """
     rows: list[SweepRow] = []
@@ -288,26 +238,78 @@ def sweep(
 
     if executor is None:
         for point in points:
-            arrived(run_point(point, store))
+            arrived(run(point, store))
         return rows
-    futures: list[Future] = []
+    queue = deque(range(len(points)))
+    alone: deque[int] = deque()  # points lost with a broken pool, run one at a time
+    deaths = [0] * len(points)
+    starts = [0] * len(points)
+    window = _width(executor) or max(1, len(points))
+    inflight: dict[Future, int] = {}
+
+    def submit(i: int) -> None:
+        starts[i] += 1
+        inflight[executor.submit(run, points[i], store)] = i
+
     try:
-        futures = [executor.submit(run_point, point, store) for point in points]
-        for fut in as_completed(futures):
-            arrived(fut.result())
+        while queue or alone or inflight:
+            if alone:
+                if not inflight:
+                    submit(alone.popleft())
+            else:
+                while queue and len(inflight) < window:
+                    submit(queue.popleft())
+            done, _ = wait_futures(list(inflight), return_when=FIRST_COMPLETED)
+            broken: list[int] = []
+            for fut in done:
+                i = inflight.pop(fut)
+                try:
+                    row = fut.result()
+                except BrokenExecutor:
+                    broken.append(i)
+                    continue
+                except CancelledError:
+                    row = lost_row(points[i], "CancelledError: the point was cancelled", starts[i])
+                except Exception as exc:  # Dask's KilledWorker, a lost connection, ...
+                    row = lost_row(points[i], f"{type(exc).__name__}: {exc}", starts[i])
+                row.attempts = starts[i]
+                arrived(row)
+            if not broken:
+                continue
+            lost = broken + list(inflight.values())  # a broken pool loses every running point
+            inflight.clear()
+            log.warning("a worker died; %d running point(s) lost", len(lost))
+            if rebuild is None:
+                why = "BrokenExecutor: a worker died and the executor cannot be rebuilt"
+                for i in [*lost, *alone, *queue]:
+                    arrived(lost_row(points[i], why, starts[i]))
+                return rows
+            executor = rebuild()
+            for i in lost:
+                deaths[i] += 1
+                if deaths[i] >= ATTEMPTS:
+                    why = f"WorkerDied: the worker solving this point died {deaths[i]} times"
+                    arrived(lost_row(points[i], why, starts[i]))
+                else:
+                    alone.append(i)
     except BaseException:
-        for fut in futures:
+        for fut in inflight:
             fut.cancel()
         raise
     return rows
 
 
 __all__ = [
+    "ATTEMPTS",
+    "MIN_TIME_DIRECTORY",
     "POINT_DIRECTORY",
+    "WHAT",
     "PointStore",
     "SweepPoint",
     "SweepRow",
+    "lost_row",
     "points_of",
+    "points_of_grid",
     "run_point",
     "sweep",
     "worker_initializer",
