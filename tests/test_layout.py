@@ -31,6 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("search",),
     ("results",),
     ("show",),
+    ("study",),
     ("cli",),
 )
 

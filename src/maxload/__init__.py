@@ -34,6 +34,7 @@ from maxload.model.mount import mount
 from maxload.model.robot import BUNDLED_ROBOTS, Robot, load_robot
 from maxload.results import SavedResult, load_result
 from maxload.search.payload import MinTimeResult, PayloadResult, diagnose, max_payload, min_time
+from maxload.study import SweepInterrupted, SweepResult, sweep
 from maxload.task import Task, bundled_tasks, load_task
 from maxload.trajectory import Trajectory
 from maxload.verification import DirectVerification, Verification, verify, verify_direct
@@ -59,6 +60,8 @@ __all__ = [
     "RobotFileError",
     "SavedResult",
     "SingularConfigurationError",
+    "SweepInterrupted",
+    "SweepResult",
     "TPBVPResult",
     "Task",
     "TaskError",
@@ -77,6 +80,7 @@ __all__ = [
     "min_time",
     "mount",
     "solve_tpbvp",
+    "sweep",
     "verify",
     "verify_direct",
 ]

@@ -69,9 +69,33 @@ class ResultFileError(MaxloadError, ValueError):
     """A path that should hold a maxload result directory does not."""
 
 
+class MissingDependencyError(MaxloadError, ImportError):
+    """An optional dependency is not installed; the message names the extra that installs it.
+
+    Parameters
+    ----------
+    feature
+        What needs it (``"--dask"``).
+    module
+        The module that failed to import.
+    extra
+        The extra of maxload that installs it (``"dask"``).
+    """
+
+    def __init__(self, feature: str, module: str, extra: str) -> None:
+        self.feature = feature
+        self.module = module
+        self.extra = extra
+        super().__init__(
+            f"{feature} needs the optional dependency {module!r}: "
+            f"install the extra with pip install 'maxload[{extra}]'"
+        )
+
+
 __all__ = [
     "InvalidValueError",
     "MaxloadError",
+    "MissingDependencyError",
     "ResultFileError",
     "RobotFileError",
     "SingularConfigurationError",

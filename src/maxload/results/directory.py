@@ -108,6 +108,14 @@ def lock_directory(directory: str | os.PathLike[str]) -> Path:
     return d
 
 
+def release_lock(directory: str | os.PathLike[str]) -> None:
+    """Release the lock of ``directory`` when this process holds it (a no-op otherwise)."""
+    fd = _locks.pop(Path(directory).resolve(), None)
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
 def release_locks() -> None:
     """Release every result-directory lock this process holds."""
     while _locks:
@@ -488,6 +496,7 @@ __all__ = [
     "load_result",
     "lock_directory",
     "prepare_directory",
+    "release_lock",
     "release_locks",
     "write_direct_result",
     "write_interrupted",

@@ -27,7 +27,9 @@ MIN_TIME_DIRECTORY = "min-time"
 
 
 class PointStore(Protocol):
-    """Where :func:`~maxload.search.sweep.run_point` puts a point's result (picklable: it travels to workers).
+    """Where :func:`~maxload.search.sweep.run_point` puts a point's result (picklable).
+
+    It travels to the workers with the points.
 
     A store may also offer ``write_min_time(directory, result, task)``; the
     minimum-time result of a point is then written into
