@@ -139,6 +139,41 @@ def parse_final_times(text: str) -> list[float]:
     return sorted({round(v, 12) for v in values})
 
 
+def parse_grid_axis(text: str) -> tuple[str, list]:
+    """``PATH=VALUES``: a task field's TOML path and a TOML array of its values.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        No ``=``, an empty path, or values that are not one TOML array.
+    """
+    import tomllib
+
+    path, sep, rhs = text.partition("=")
+    path = path.strip()
+    what = "PATH=[V1, V2, ...] with a TOML array of values, e.g. 'actuators.scale=[0.8, 1.2]'"
+    if not sep or not path or not rhs.strip():
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    try:
+        values = tomllib.loads(f"v = {rhs}")["v"]
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if not isinstance(values, list) or not values:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return path, values
+
+
+def parse_what(text: str) -> tuple[str, ...]:
+    """A comma-separated list of answers: ``max_payload``, ``min_time`` (``-`` for ``_`` too)."""
+    known = ("max_payload", "min_time")
+    items = tuple(w.strip().replace("-", "_") for w in text.split(",") if w.strip())
+    if not items or any(w not in known for w in items) or len(set(items)) != len(items):
+        raise argparse.ArgumentTypeError(
+            f"expected max_payload, min_time or max_payload,min_time, got {text!r}"
+        )
+    return items
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``maxload``."""
     from maxload._version import __version__
@@ -265,19 +300,64 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=_path, metavar="DIR")
     p.add_argument("--plot", action="store_true", help="also write the figures into --out DIR")
 
-    p = verb("sweep", "maximum payload for each final time (Table V)", [search_rule, out_options])
+    p = verb(
+        "sweep",
+        "maximum payload for each final time (Table V) and each point of a grid of task fields",
+        [search_rule, out_options],
+    )
     p.add_argument("task", metavar="TASK")
     p.add_argument(
         "--final-times",
         type=parse_final_times,
-        required=True,
         metavar="A:B:N",
         help="N final times from A to B [s], or a comma-separated list",
     )
     p.add_argument(
-        "--workers", type=_pos_int, metavar="N", help="parallel processes (default: one per core)"
+        "--grid",
+        type=parse_grid_axis,
+        action="append",
+        default=[],
+        metavar="PATH=VALUES",
+        help="a task field by its TOML path and the TOML array of its values, e.g. "
+        "'cost.W2=[[0.2, 0.2], [0.05, 0.05]]' or 'actuators.scale=[0.8, 1.0, 1.2]' "
+        "(repeat for more fields: the points are the product)",
+    )
+    p.add_argument(
+        "--what",
+        type=parse_what,
+        default=("max_payload",),
+        metavar="LIST",
+        help="answers per point: max_payload (default), min_time, or max_payload,min_time",
+    )
+    p.add_argument(
+        "--payload",
+        type=_nonneg_float,
+        metavar="KG",
+        help="the payload of the minimum-time search (with --what min_time)",
+    )
+    p.add_argument(
+        "--workers",
+        type=_pos_int,
+        metavar="N",
+        help="parallel processes on this machine, or of the --dask cluster (default: one per core)",
+    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--dask",
+        action="store_true",
+        help="run the points on a Dask LocalCluster of --workers processes (maxload[dask])",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run the points on a running Dask cluster (dask scheduler / dask worker)",
     )
     p.add_argument("--out", type=_path, metavar="DIR")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the points a sweep in --out DIR finished; rerun the failed and missing ones",
+    )
 
     p = verb("verify", "rebuild a saved solution from its mesh and verify it open loop")
     p.add_argument("result", metavar="RESULT")
@@ -315,4 +395,6 @@ __all__ = [
     "UsageError",
     "build_parser",
     "parse_final_times",
+    "parse_grid_axis",
+    "parse_what",
 ]

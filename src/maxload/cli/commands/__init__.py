@@ -6,8 +6,9 @@ import argparse
 from collections.abc import Callable
 
 from maxload.cli.commands.inspect import cmd_html, cmd_play, cmd_plot, cmd_verify
-from maxload.cli.commands.runs import cmd_cases, cmd_min_time, cmd_sweep, cmd_tpbvp
+from maxload.cli.commands.runs import cmd_cases, cmd_min_time, cmd_tpbvp
 from maxload.cli.commands.solve import cmd_demo, cmd_solve
+from maxload.cli.commands.sweep import cmd_sweep
 
 #: The command of each verb.
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {

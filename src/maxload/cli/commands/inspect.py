@@ -86,12 +86,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     saved = load_result(args.result)
     if saved.kind == "sweep":
+        from maxload.show.sweep_figures import write_sweep_figures
+
         rows = saved.record.rows or []
         if not rows:
             raise ResultFileError(f"{saved.path}: the sweep holds no finished final time")
-        files = plots.write_time_study_figure(
-            [r.final_time for r in rows], [r.payload for r in rows], saved.path, saved.task_name
-        )
+        parameters = saved.record.extra.get("parameters") or ["final_time"]
+        files = write_sweep_figures(rows, parameters, saved.path, saved.task_name)
     else:
         files = plots.write_figures(saved.solution(), saved.task(), saved.path)
     if args.json:
