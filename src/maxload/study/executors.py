@@ -129,7 +129,7 @@ def dask_local_cluster(workers: int, feature: str = "--dask") -> Iterator[Any]:
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: never a clash with another cluster
             silence_logs=logging.ERROR,
         )
     try:

@@ -1,0 +1,79 @@
+"""Tests of ``maxload sweep`` with a grid, resume, and the Dask options, run in-process.
+
+Bad input is exit code 2 with one line on stderr, before any work; without Dask,
+``--dask`` and ``--scheduler`` name the extra to install.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+
+import pytest
+
+from maxload.cli.main import main
+
+TASK = "single-link"
+FAST = ["--bracketing", "direct", "--no-certify"]
+
+
+def one_error_line(capsys, code: int, argv: list[str], needle: str) -> str:
+    assert main(argv) == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert "Traceback" not in err[0]
+    return err[0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["sweep", TASK], "--final-times"),
+        (["sweep", TASK, "--grid", "cost.W2"], "PATH=[V1"),
+        (["sweep", TASK, "--grid", "cost.W2=[1"], "PATH=[V1"),
+        (["sweep", TASK, "--grid", "cost.W2=3"], "PATH=[V1"),
+        (["sweep", TASK, "--grid", "cost.R=[[1e-4]]", "--grid", "cost.R=[[2e-4]]"], "twice"),
+        (["sweep", TASK, "--final-times", "1", "--what", "fastest"], "max_payload"),
+        (["sweep", TASK, "--final-times", "1", "--what", "min_time"], "--payload"),
+        (["sweep", TASK, "--final-times", "1", "--resume"], "--out"),
+        (["sweep", TASK, "--final-times", "1", "--dask", "--scheduler", "tcp://x:1"], "--dask"),
+        (["sweep", TASK, "--grid", "cost.R=[[1e-4], [0.0]]"], "sweep point cost.R = [0.0]"),
+        (["sweep", TASK, "--grid", "actuators.scale=[-1]"], "positive finite scale"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, needle):
+    one_error_line(capsys, 2, [*argv, "--out", str(tmp_path / "o")], needle)
+    assert not (tmp_path / "o").exists()  # nothing was started
+
+
+@pytest.mark.parametrize("option", [["--dask"], ["--scheduler", "tcp://127.0.0.1:1"]])
+def test_without_dask_the_options_name_the_extra(capsys, monkeypatch, option):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    line = one_error_line(
+        capsys, 2, ["sweep", TASK, "--final-times", "1", *option], "maxload[dask]"
+    )
+    assert option[0] in line and "pip install" in line
+
+
+def test_grid_sweep_writes_rows_csv_and_resumes(capsys, tmp_path):
+    out = tmp_path / "g"
+    argv = ["sweep", TASK, "--final-times", "0.9,1.0", "--grid", "cost.R=[[1e-4]]", *FAST]
+    assert main([*argv, "--out", str(out)]) == 0
+    cap = capsys.readouterr()
+    assert "at 2 points" in cap.err and "tf-0.9_cost.R-" in cap.err
+    lines = cap.out.splitlines()
+    assert lines[1].split()[:2] == ["t_f", "[s]"] and "cost.R" in lines[1]
+    assert [ln.split()[0] for ln in lines[3:5]] == ["0.9", "1"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["kind"] == "sweep" and summary["status"] == "complete"
+    assert summary["parameters"] == ["final_time", "cost.R"]
+    with open(out / "sweep.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["payload"]) for r in rows] == [r["payload"] for r in summary["rows"]]
+    assert (out / "payload_vs_final_time.png").is_file()  # only the final time varies
+    assert main([*argv, "--out", str(out), "--resume", "--json"]) == 0
+    cap = capsys.readouterr()
+    assert "2 points kept" in cap.err
+    again = json.loads(cap.out)
+    assert [r["payload"] for r in again["rows"]] == [r["payload"] for r in summary["rows"]]
