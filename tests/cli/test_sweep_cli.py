@@ -43,7 +43,8 @@ def one_error_line(capsys, code: int, argv: list[str], needle: str) -> str:
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, needle):
-    one_error_line(capsys, 2, [*argv, "--out", str(tmp_path / "o")], needle)
+    out = [] if "--resume" in argv else ["--out", str(tmp_path / "o")]
+    one_error_line(capsys, 2, [*argv, *out], needle)
     assert not (tmp_path / "o").exists()  # nothing was started
 
 
