@@ -135,7 +135,8 @@ class SweepRow:
     parameters : dict or None
         TOML path -> value of the point.
     attempts : int
-        Times the point was started (2 when its first worker died).
+        Times the point was started (2 when its first worker died); left out of the
+        JSON when 1.
     gap : float or None [kg]
         Direct limit − payload after certification.
     min_time : float or None [s]
@@ -193,6 +194,8 @@ class SweepRow:
         for name in self.OPTIONAL:
             if out[name] is None:
                 out.pop(name)
+        if out["attempts"] == 1:  # the usual case, as rows written before attempts existed
+            out.pop("attempts")
         out.update(self.extra)
         return out
 
