@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import sys
 
 import pytest
@@ -78,3 +79,45 @@ def test_grid_sweep_writes_rows_csv_and_resumes(capsys, tmp_path):
     assert "2 points kept" in cap.err
     again = json.loads(cap.out)
     assert [r["payload"] for r in again["rows"]] == [r["payload"] for r in summary["rows"]]
+
+
+#: Environment variable that enables the slow tests.
+SLOW_ENV = "MAXLOAD_SLOW_TESTS"
+
+
+def test_scheduler_runs_the_points_on_a_running_cluster(capsys, tmp_path):
+    pytest.importorskip("distributed")
+    from maxload.study import dask_local_cluster
+
+    argv = ["sweep", TASK, "--final-times", "1.0", *FAST, "--json"]
+    assert main(argv) == 0
+    here = json.loads(capsys.readouterr().out)
+    with dask_local_cluster(1) as client:
+        address = client.scheduler.address
+        assert main([*argv, "--scheduler", address, "--out", str(tmp_path / "s")]) == 0
+    cap = capsys.readouterr()
+    assert f"on the Dask scheduler at {address}" in cap.err
+    there = json.loads(cap.out)
+    assert [(r["payload"], r["bracket"]) for r in there["rows"]] == [
+        (r["payload"], r["bracket"]) for r in here["rows"]
+    ]
+
+
+def test_scheduler_that_does_not_answer_is_one_line(capsys, monkeypatch):
+    pytest.importorskip("distributed")
+    from maxload.study import executors
+
+    monkeypatch.setattr(executors, "CONNECT_TIMEOUT", 2.0)
+    argv = ["sweep", TASK, "--final-times", "1", "--scheduler", "tcp://127.0.0.1:9"]
+    one_error_line(capsys, 2, argv, "running Dask scheduler")
+
+
+@pytest.mark.skipif(
+    os.environ.get(SLOW_ENV) != "1",
+    reason=f"starts a Dask LocalCluster of its own: set {SLOW_ENV}=1 to run it",
+)
+def test_dask_starts_a_local_cluster(capsys):
+    pytest.importorskip("distributed")
+    argv = ["sweep", TASK, "--final-times", "0.9,1.0", *FAST, "--dask", "--workers", "2"]
+    assert main(argv) == 0
+    assert "on a Dask LocalCluster of 2 workers" in capsys.readouterr().err

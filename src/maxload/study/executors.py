@@ -142,8 +142,10 @@ def dask_local_cluster(workers: int, feature: str = "--dask") -> Iterator[Any]:
         cluster.close()
 
 
-def dask_client(address: str, feature: str = "--scheduler") -> Any:
+def dask_client(address: str, feature: str = "--scheduler", timeout: float | None = None) -> Any:
     """A Client of the running Dask scheduler at ``address`` (``tcp://HOST:PORT``).
+
+    ``timeout`` [s] bounds the connection (default :data:`CONNECT_TIMEOUT`).
 
     Raises
     ------
@@ -154,7 +156,7 @@ def dask_client(address: str, feature: str = "--scheduler") -> Any:
     """
     distributed = require_distributed(feature)
     try:
-        return distributed.Client(address, timeout=CONNECT_TIMEOUT)
+        return distributed.Client(address, timeout=CONNECT_TIMEOUT if timeout is None else timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InvalidValueError(
             "scheduler",
