@@ -121,3 +121,49 @@ def test_dask_starts_a_local_cluster(capsys):
     argv = ["sweep", TASK, "--final-times", "0.9,1.0", *FAST, "--dask", "--workers", "2"]
     assert main(argv) == 0
     assert "on a Dask LocalCluster of 2 workers" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(
+    os.environ.get(SLOW_ENV) != "1",
+    reason=f"a real Ctrl-C on a 2-worker sweep (tens of seconds): set {SLOW_ENV}=1 to run it",
+)
+def test_ctrl_c_on_a_pool_leaves_a_partial_sweep_and_resume_finishes_it(tmp_path):
+    """SIGINT to the whole process group (a terminal's Ctrl-C) while 2 workers solve."""
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "c"
+    argv = ["sweep", TASK, "--final-times", "0.9,1.0,1.1,1.2", "--no-certify", "--workers", "2"]
+    env = {k: v for k, v in os.environ.items() if k != "MAXLOAD_STOP_AFTER_PROBES"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "maxload.cli", *argv, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            try:
+                rows = json.loads((out / "summary.json").read_text()).get("rows") or []
+            except (OSError, ValueError):
+                rows = []
+            if rows:
+                break
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "--resume" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 1 <= len(summary["rows"]) < 4
+    with open(out / "sweep.csv", newline="") as fh:
+        assert len(list(csv.DictReader(fh))) == len(summary["rows"])
+    assert main([*argv, "--out", str(out), "--resume"]) == 0
+    assert json.loads((out / "summary.json").read_text())["status"] == "complete"
