@@ -112,3 +112,30 @@ def test_keys_are_readable_unique_and_bounded(single):
     assert len(long) <= MAX_KEY_LENGTH
     vec = point_key({"cost.W2": [0.2, 0.2]})
     assert vec.startswith("cost.W2-") and "[" not in vec
+
+
+def test_a_task_file_keeps_its_relative_urdf_from_any_working_directory(tmp_path, monkeypatch):
+    import shutil
+    from importlib import resources
+
+    from maxload.model.robot import urdf_directory
+
+    shutil.copy(urdf_directory() / "single_link.urdf", tmp_path / "arm.urdf")
+    text = resources.files("maxload.tasks").joinpath("single-link.toml").read_text("utf-8")
+    text = text.replace('[robot]\nname = "single-link"', '[robot]\nurdf = "arm.urdf"')
+    assert 'urdf = "arm.urdf"' in text
+    (tmp_path / "my.toml").write_text(text)
+    task = load_task(tmp_path / "my.toml")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    (p,) = expand_grid(task, [1.0], {"actuators.scale": [2.0]})
+    from maxload.search.points import points_of_grid
+
+    (point,) = points_of_grid(task, [p], robust=True, certify=False, bracketing="fig1")
+    built = point.task()  # as a worker rebuilds it
+    assert built.robot.urdf_path == tmp_path / "arm.urdf"
+    from maxload.results.sections import TaskRecord
+
+    assert TaskRecord.of(built).base_dir == str(tmp_path)  # its result directory can rebuild it
+    np.testing.assert_allclose(built.actuators.k1, 2 * task.actuators.k1)

@@ -79,6 +79,13 @@ class GridPoint:
     final_time: float
 
 
+def base_dir_of(task: Task) -> Path | None:
+    """The directory a task file's relative paths (its URDF) are resolved in; None if bundled."""
+    if task.source and Path(task.source).is_file():
+        return Path(task.source).resolve().parent
+    return None
+
+
 def plain(value: Any) -> Any:
     """A grid value as TOML-like data: numpy arrays and scalars become lists and numbers."""
     if isinstance(value, np.ndarray):
@@ -212,7 +219,8 @@ def expand_grid(
     grid
         TOML path -> values (module docstring).
     base_dir
-        Where the document's relative paths (a URDF) are resolved.
+        Where the document's relative paths (a URDF) are resolved (default:
+        :func:`base_dir_of` the task).
 
     Raises
     ------
@@ -224,6 +232,8 @@ def expand_grid(
     """
     from maxload.task import task_from_dict
 
+    if base_dir is None:
+        base_dir = base_dir_of(task)
     axes = check_grid(grid)
     if final_times is not None:
         if FINAL_TIME in axes:
@@ -277,6 +287,7 @@ __all__ = [
     "MAX_POINTS",
     "SCALES",
     "GridPoint",
+    "base_dir_of",
     "check_grid",
     "digest",
     "expand_grid",

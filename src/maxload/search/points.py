@@ -274,7 +274,7 @@ def points_of_grid(
             SweepPoint(
                 document=gp.document,
                 final_time=None,
-                source=f"{task.source or task.name} [{gp.key}]",
+                source=task.source,  # the file: its directory stays the point's base
                 base_dir=base_dir,
                 robust=robust,
                 certify=certify,

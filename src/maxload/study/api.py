@@ -144,10 +144,7 @@ def sweep(
     if workers is not None and executor is not None:
         raise InvalidValueError("workers", workers, "None when an executor is given")
     axes = check_grid(grid)
-    base_dir = None
-    if task.source and Path(task.source).is_file():
-        base_dir = Path(task.source).resolve().parent
-    grid_points = expand_grid(task, final_times, axes, base_dir=base_dir)
+    grid_points = expand_grid(task, final_times, axes)
     parameters = list(grid_points[0].parameters) if grid_points else []
     certify = certify and robust
     rule = {"robust": robust, "certify": certify, "bracketing": bracketing}
