@@ -7,7 +7,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 import pytest
 
 from maxload.results.directory import ResultStore, load_result
-from maxload.search.sweep import SweepRow, points_of, run_point, sweep
+from maxload.search.sweep import SweepPoint, SweepRow, points_of, run_point, sweep
 from maxload.task import load_task
 
 TASK = "single-link"
@@ -84,3 +84,44 @@ def test_a_stopped_worker_refuses_the_points_queued_to_it(task, monkeypatch):
     (point,) = points_of(task, [1.0], **RULE)
     with pytest.raises(KeyboardInterrupt):
         run_point(point)
+
+
+class KilledWorker(Exception):
+    """Named as Dask's: the worker running the task died."""
+
+
+class _Killing:
+    """An executor that runs each call at once, except that the points in ``kill`` (by
+    key) fail with KilledWorker on their first ``kill[key]`` submissions; it records
+    the keys submitted."""
+
+    def __init__(self, kill: dict[str, int]) -> None:
+        self.kill = dict(kill)
+        self.submitted: list[str] = []
+
+    def submit(self, fn, point, store):
+        fut: Future = Future()
+        self.submitted.append(point.key)
+        if self.kill.get(point.key, 0) > 0:
+            self.kill[point.key] -= 1
+            fut.set_exception(KilledWorker(f"worker died running {point.key}"))
+        else:
+            fut.set_result(fn(point, store))
+        return fut
+
+
+def _fake(point, store=None) -> SweepRow:
+    return SweepRow(final_time=point.final_time, payload=point.final_time, key=point.key)
+
+
+def test_killed_worker_points_run_again_alone_and_twice_killed_is_an_error():
+    points = [
+        SweepPoint(document={}, final_time=tf, key=k)
+        for tf, k in zip([1.0, 2.0, 3.0], ["ok", "once", "always"], strict=True)
+    ]
+    ex = _Killing({"once": 1, "always": 99})
+    rows = {r.key: r for r in sweep(points, executor=ex, run=_fake)}  # type: ignore[arg-type]
+    assert rows["ok"].error is None and rows["ok"].attempts == 1
+    assert rows["once"].error is None and rows["once"].attempts == 2 and rows["once"].payload == 2
+    assert rows["always"].error.startswith("WorkerDied") and rows["always"].attempts == 2
+    assert ex.submitted.count("always") == 2  # run once more, then given up

@@ -46,6 +46,8 @@ log = logging.getLogger(__name__)
 
 #: How often a point is run when the worker solving it dies [1]: once more.
 ATTEMPTS = 2
+#: Exceptions (by class name: Dask is optional) that say a point's worker died.
+KILLED = ("KilledWorker",)
 
 #: Whether this process is solving a point now, and whether it was told to stop
 #: (see :func:`worker_initializer`).
@@ -223,8 +225,11 @@ def sweep(
     rebuilt pool, so a point that kills its worker a second time is identified
     exactly and becomes an error row (after :data:`ATTEMPTS` runs), while the
     others finish.  On Dask the scheduler reruns the tasks of a dead worker
-    itself (``distributed.scheduler.allowed-failures``); a point it gives up
-    on (``KilledWorker``) is an error row.
+    itself up to ``distributed.scheduler.allowed-failures`` times; when it gives
+    up (``KilledWorker``, which also hits the points queued on that worker) the
+    point is charged one death and run again alone, as above.  The LocalCluster
+    of :func:`maxload.study.dask_local_cluster` allows no rerun, so this driver
+    makes every retry and a killed worker costs exactly one extra run.
 
     On any other exception (Ctrl-C included) the points not yet finished are
     cancelled and the exception propagates; the rows so far went to ``on_row``.
@@ -270,8 +275,16 @@ def sweep(
                     continue
                 except CancelledError:
                     row = lost_row(points[i], "CancelledError: the point was cancelled", starts[i])
-                except Exception as exc:  # Dask's KilledWorker, a lost connection, ...
-                    row = lost_row(points[i], f"{type(exc).__name__}: {exc}", starts[i])
+                except Exception as exc:  # a lost connection, an unpicklable row, ...
+                    if type(exc).__name__ not in KILLED:
+                        row = lost_row(points[i], f"{type(exc).__name__}: {exc}", starts[i])
+                    else:  # Dask: the worker died under it (or under a point queued with it)
+                        deaths[i] += 1
+                        if deaths[i] < ATTEMPTS:
+                            alone.append(i)
+                            continue
+                        why = f"WorkerDied: the worker solving this point died ({exc})"
+                        row = lost_row(points[i], why, starts[i])
                 row.attempts = starts[i]
                 arrived(row)
             if not broken:

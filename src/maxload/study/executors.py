@@ -23,7 +23,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
 from maxload.errors import InvalidValueError, MissingDependencyError
-from maxload.search.sweep import ATTEMPTS, worker_initializer
+from maxload.search.sweep import worker_initializer
 
 log = logging.getLogger(__name__)
 
@@ -115,16 +115,19 @@ def as_executor(obj: Any) -> Any:
 def dask_local_cluster(workers: int, feature: str = "--dask") -> Iterator[Any]:
     """A Dask ``LocalCluster`` of ``workers`` one-thread processes and its Client.
 
-    Its scheduler reruns the point of a worker that died once
-    (``distributed.scheduler.allowed-failures`` = 1, as the process pool does);
-    the cluster is closed on exit.
+    Its scheduler does not rerun the tasks of a worker that died
+    (``distributed.scheduler.allowed-failures`` = 0): it reports them as
+    ``KilledWorker`` at once, and :func:`maxload.search.sweep.sweep` runs each once
+    more, alone, as it does on a process pool (Dask would charge a death to every
+    task queued on the worker, not only to the one that killed it).  The cluster is
+    closed on exit.
     """
     distributed = require_distributed(feature)
     import dask
 
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise InvalidValueError("workers", workers, "a whole number of processes >= 1")
-    with dask.config.set({"distributed.scheduler.allowed-failures": ATTEMPTS - 1}):
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = distributed.LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
