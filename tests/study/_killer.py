@@ -1,7 +1,7 @@
 """A work unit for the worker-death tests: it kills its own worker process at chosen points.
 
-Imported by name in the pool's worker processes (the test puts this directory on sys.path,
-which spawned workers inherit).
+Imported by name in pool workers (the test puts this directory on sys.path, which
+spawned workers inherit); Dask workers get it pickled by value.
 """
 
 from __future__ import annotations

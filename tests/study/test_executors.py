@@ -3,9 +3,8 @@
 The same small sweep runs serially, on 2 processes and on a real Dask
 ``LocalCluster`` of 2 worker processes, and gives identical payloads and
 brackets.  Worker deaths are real: the work unit of :mod:`_killer` SIGKILLs its
-own process in a process pool; the driver must lose only that point, run it once
-more, and finish the others.  (On Dask the scheduler reruns a dead worker's task
-itself; that is Dask's behaviour, not tested here.)
+own process, in a process pool and in a Dask worker; the driver must lose only
+that point, run it once more, and finish the others.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from maxload.errors import MissingDependencyError
 from maxload.search.points import SweepPoint
 from maxload.search.sweep import ATTEMPTS, sweep
 from maxload.study import ProcessPool, dask_local_cluster
-from maxload.study.executors import require_distributed
+from maxload.study.executors import as_executor, require_distributed
 from maxload.task import load_task
 
 HERE = Path(__file__).resolve().parent
@@ -119,6 +118,27 @@ def test_without_a_rebuild_the_lost_points_are_error_rows(killer, tmp_path):
     assert sorted(r.key for r in rows) == sorted(keys)
     assert {r.key for r in rows if r.error} >= {"die-once-1"}
     assert all("BrokenExecutor" in r.error for r in rows if r.error)
+
+
+@pytest.mark.timeout(240)
+def test_dask_killed_worker_costs_only_its_point(killer, tmp_path):
+    pytest.importorskip("distributed")
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(killer)  # Dask workers cannot import it by name
+    try:
+        with dask_local_cluster(2) as own:  # a cluster of its own: its workers get killed
+            points = _points(["ok-1", "die-once-2", "die-always-3"], tmp_path)
+            rows = sweep(points, executor=as_executor(own), run=killer.fake_or_die)
+    finally:
+        cloudpickle.unregister_pickle_by_value(killer)
+    by_key = {r.key: r for r in rows}
+    assert sorted(by_key) == ["die-always-3", "die-once-2", "ok-1"]
+    assert by_key["ok-1"].error is None and by_key["ok-1"].payload == 1.0
+    assert by_key["die-once-2"].error is None and by_key["die-once-2"].payload == 2.0
+    assert by_key["die-once-2"].attempts == 2
+    bad = by_key["die-always-3"]
+    assert bad.error.startswith("WorkerDied") and bad.attempts == ATTEMPTS
 
 
 def test_without_dask_the_error_names_the_extra(monkeypatch):
