@@ -62,7 +62,7 @@ class SweepPoint:
     robust, certify : bool
         :func:`~maxload.search.payload.max_payload`'s rule (``certify`` only when robust).
     bracketing : str
-        ``"fig1"`` or ``"direct"``.
+        ``"auto"``, ``"fig1"`` or ``"direct"`` (:func:`maxload.search.payload.resolve_bracketing`).
     directory : str or None
         Where the store writes the point's result.
     key : str
@@ -83,7 +83,7 @@ class SweepPoint:
     base_dir: str | None = None
     robust: bool = True
     certify: bool = True
-    bracketing: str = "fig1"
+    bracketing: str = "auto"
     directory: str | None = None
     key: str = ""
     parameters: dict = field(default_factory=dict)

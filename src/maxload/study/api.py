@@ -59,7 +59,7 @@ def sweep(
     payload: float | None = None,
     robust: bool = True,
     certify: bool = True,
-    bracketing: str = "fig1",
+    bracketing: str = "auto",
     resume: bool = False,
     force: bool = False,
     figures: bool = True,
