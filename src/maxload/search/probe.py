@@ -11,10 +11,22 @@ A solver failure is not proof that a payload is infeasible.  Before a failed
 probe counts as failed, and unless it is proved infeasible
 (:func:`~maxload.search.proofs.infeasibility_proof`), it is retried with
 :data:`RETRY_STRATEGIES` (see :func:`maxload.indirect.bvp.solve_problem`): a
+multi-arc TPBVP warm-started from the best feasible solution
+(:func:`maxload.indirect.multiarc.solve_multiarc`, see :func:`multi_arc_applies`); a
 smoothed saturation whose sharpness is raised back to the exact clip; a finer
 initial mesh with more nodes; continuation in R from 10⁴ R down; and a guess
 built from the direct solution at that payload
-(:func:`maxload.direct.warm_start.guess_from_direct`).  A verification failure
+(:func:`maxload.direct.warm_start.guess_from_direct`).
+
+The multi-arc retry comes right after the failed warm start: near the limit the
+torques of Eq. 32 ride on their bounds (Eq. 24) almost everywhere and the
+single-arc Newton iteration meets a singular Jacobian, where the multi-arc one,
+its switching structure read off the best solution, converges in a few seconds;
+the single-arc retries after it (R-continuation above all) cost more and fail
+there (``benchmarks/bench_multiarc_search.py``).  It is not tried under the
+base-drive bound inside the PMP (``[solver] base_constraint = "pmp"`` with a
+``[base_actuators]`` table), which the multi-arc formulation does not model, nor
+without a warm start, nor with another t_f (the minimum-time search).  A verification failure
 (the solution converged) is retried on a finer mesh from its own solution:
 solve_bvp's residual control is relative (to 1 + |f|), so with strong motors
 (large accelerations) it accepts velocity errors that the replay's check of the
@@ -32,6 +44,7 @@ from collections.abc import Sequence
 import maxload.direct as direct_method
 from maxload.errors import InvalidValueError
 from maxload.indirect.bvp import STRATEGIES, TPBVPResult, solve_tpbvp
+from maxload.indirect.multiarc import solve_multiarc
 from maxload.search.outcomes import (
     BASE_OVER,
     FEASIBLE,
@@ -52,8 +65,13 @@ log = logging.getLogger(__name__)
 BASE_BOUND_TOLERANCE = 1e-6
 #: The retry from a guess built from a direct solution (:func:`direct_guess`).
 DIRECT_GUESS = "direct guess"
-#: Strategies a failed warm start is retried with, in this order (see maxload.indirect.bvp).
-RETRY_STRATEGIES = ("smoothed saturation", "fine mesh", "R continuation", DIRECT_GUESS)
+#: The retry by the multi-arc TPBVP from the best solution (:func:`multi_arc_applies`).
+MULTI_ARC = "multi-arc"
+#: Strategies a failed warm start is retried with, in this order (see maxload.indirect.bvp;
+#: :data:`MULTI_ARC` is :func:`maxload.indirect.multiarc.solve_multiarc`).
+RETRY_STRATEGIES = (MULTI_ARC, "smoothed saturation", "fine mesh", "R continuation", DIRECT_GUESS)
+#: Every strategy ``retries`` of :func:`evaluate_probe` accepts.
+PROBE_STRATEGIES = (*STRATEGIES, MULTI_ARC)
 #: The first attempts a probe can make (``first`` of :func:`evaluate_probe`).
 FIRST_ATTEMPTS = ("warm start", DIRECT_GUESS)
 #: Status of an attempt that was not solved (the direct method had no guess).
@@ -96,6 +114,21 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
             return res
         log.info("min-cost direct NLP at %.4g kg failed; the max-payload NLP's guess", payload)
     return direct.at(payload)
+
+
+def multi_arc_applies(task: Task, guess: TPBVPResult | None, final_time: float | None) -> bool:
+    """Whether a probe's ``"multi-arc"`` retry is tried.
+
+    It needs a converged TPBVP solution to start from (``guess``: the best
+    feasible one; from the direct guess alone the multi-arc Newton iteration
+    rarely places the switches), the task's t_f (``final_time`` None), and no
+    base-drive bound inside the PMP (``base_constraint = "pmp"`` with
+    ``[base_actuators]``): the multi-arc TPBVP switches on the arm's torque
+    bounds (Eq. 24) only.
+    """
+    if guess is None or not guess.success or final_time is not None:
+        return False
+    return task.base_actuators is None or task.solver.base_constraint != "pmp"
 
 
 def check_solution(
@@ -168,7 +201,7 @@ def evaluate_probe(
     final_time : float or None [s]
         Another t_f (minimum-time search).
     retries
-        Strategies of :data:`maxload.indirect.bvp.STRATEGIES` to retry a failure with, in
+        Strategies of :data:`PROBE_STRATEGIES` to retry a failure with, in
         order (empty: the plain Fig. 1 test, one solve); see :func:`retry_order`
         for which of them a failure gets.  Before retrying, the probe is checked
         for a proof of infeasibility (:func:`~maxload.search.proofs.infeasibility_proof`).
@@ -199,8 +232,8 @@ def evaluate_probe(
         the first attempt's.
     """
     for r in retries:
-        if r not in STRATEGIES:
-            raise InvalidValueError("retries", r, f"strategies from {list(STRATEGIES)}")
+        if r not in PROBE_STRATEGIES:
+            raise InvalidValueError("retries", r, f"strategies from {list(PROBE_STRATEGIES)}")
     t0 = time.perf_counter()
     robust = bool(retries)
     prove = robust if prove is None else prove
@@ -210,16 +243,19 @@ def evaluate_probe(
         strategy: str, g, once: bool = False
     ) -> tuple[TPBVPResult, Outcome, str, Verification | None, float | None]:
         ta = time.perf_counter()
-        # Fig. 1: a warm-started probe that fails counts as a failure (no R-continuation);
-        # the cold first probe uses the continuation to get started.
-        sol = solve_tpbvp(
-            task,
-            payload,
-            guess=g,
-            final_time=final_time,
-            continuation=g is None,
-            strategy="warm start" if once else strategy,
-        )
+        if strategy == MULTI_ARC:
+            sol = solve_multiarc(task, payload, g)
+        else:
+            # Fig. 1: a warm-started probe that fails counts as a failure (no
+            # R-continuation); the cold first probe uses the continuation to get started.
+            sol = solve_tpbvp(
+                task,
+                payload,
+                guess=g,
+                final_time=final_time,
+                continuation=g is None,
+                strategy="warm start" if once else strategy,
+            )
         outcome, msg, ver, ratio = check_solution(task, payload, sol, final_time)
         attempts.append(
             {
@@ -251,6 +287,8 @@ def evaluate_probe(
         for strategy in order:
             # a verification failure converged: refine its own solution, not the warm start
             g = sol if outcome == VERIFICATION_FAILED and sol.success else guess
+            if strategy == MULTI_ARC and not multi_arc_applies(task, guess, final_time):
+                continue
             if strategy == "direct guess":
                 if direct is None or final_time is not None:
                     continue
