@@ -51,6 +51,7 @@ from maxload.search.payload import (
     static_proof,
     static_shortfalls,
 )
+from maxload.search.probe import PROBE_STRATEGIES
 from maxload.task import with_base_constraint
 
 #: Plain Fig. 1 results of the paper's cases (tests/test_search.py, REPRODUCTION.md) [kg].
@@ -111,7 +112,7 @@ def test_every_attempt_is_logged(strong_robust: maxload.PayloadResult) -> None:
     for p in history:
         assert p.attempts and all(ATTEMPT_KEYS <= set(a) for a in p.attempts)
         assert p.attempts[0]["strategy"] in ("warm start", "cold start")
-        assert all(a["strategy"] in (*STRATEGIES, "cold start") for a in p.attempts)
+        assert all(a["strategy"] in (*PROBE_STRATEGIES, "cold start") for a in p.attempts)
         assert p.time >= sum(a["time"] for a in p.attempts) - 1e-9
     # some probe failed its first attempt and was rescued by a retry
     rescued = [p for p in history if p.feasible and p.attempts[0]["status"] != FEASIBLE]

@@ -1,0 +1,150 @@
+"""The probe's multi-arc retry: when it is tried, and what it rescues.
+
+With fake solvers (no dynamics): the ``"multi-arc"`` retry comes only after a failed
+single-arc warm start, from the best solution (the warm start), never in the plain
+Fig. 1 test (no retries), never without a warm start, and never under the base-drive
+bound inside the PMP.  On ``wheeled-2link`` (direct limit 23.9 kg): warm-started
+from the converged solution at 23.85 kg, the single-arc TPBVP at 23.9 kg diverges
+(status 6) and the multi-arc TPBVP converges, and the probe passes ``verify``.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+import maxload
+from maxload.errors import InvalidValueError
+from maxload.indirect.bvp import solve_tpbvp
+from maxload.search import probe as probe_module
+from maxload.search.outcomes import FEASIBLE, NOT_CONVERGED
+from maxload.search.probe import MULTI_ARC, RETRY_STRATEGIES, evaluate_probe
+
+
+def _result(success: bool, payload: float = 1.0):
+    return SimpleNamespace(
+        success=success,
+        payload=payload,
+        final_time=1.0,
+        message="fake",
+        final_error=0.0,
+        cost=1.0,
+        nodes=10,
+        iterations=1,
+        attempts=[{}],
+    )
+
+
+@pytest.fixture
+def fake(monkeypatch):
+    """Fake single- and multi-arc solvers; ``calls`` lists (solver, strategy)."""
+    state = SimpleNamespace(calls=[], single_ok=set(), multi_ok=True)
+
+    def single(task, payload, guess=None, *, final_time=None, continuation=True, strategy=""):
+        state.calls.append(("single", strategy))
+        return _result(strategy in state.single_ok, payload)
+
+    def multi(task, payload, guess, **kwargs):
+        state.calls.append(("multi", guess))
+        return _result(state.multi_ok, payload)
+
+    def check(task, payload, sol, final_time):
+        return (FEASIBLE if sol.success else NOT_CONVERGED), "fake", None, None
+
+    monkeypatch.setattr(probe_module, "solve_tpbvp", single)
+    monkeypatch.setattr(probe_module, "solve_multiarc", multi)
+    monkeypatch.setattr(probe_module, "check_solution", check)
+    monkeypatch.setattr(probe_module, "infeasibility_proof", lambda *a, **k: "")
+    return state
+
+
+def _task(base_constraint: str = "post-check", base: bool = False):
+    return SimpleNamespace(
+        base_actuators=object() if base else None,
+        solver=SimpleNamespace(base_constraint=base_constraint),
+    )
+
+
+def test_multi_arc_comes_right_after_a_failed_warm_start_from_the_best(fake) -> None:
+    best = _result(True, 0.9)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, best, retries=RETRY_STRATEGIES)
+    assert RETRY_STRATEGIES[0] == MULTI_ARC
+    assert p.feasible
+    assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC]
+    assert fake.calls == [("single", "warm start"), ("multi", best)]
+    assert set(p.attempts[1]) >= {"strategy", "status", "nodes", "time"}
+
+
+def test_no_multi_arc_when_the_warm_start_succeeds(fake) -> None:
+    fake.single_ok = {"warm start"}
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRY_STRATEGIES)
+    assert p.feasible and fake.calls == [("single", "warm start")]
+
+
+def test_no_multi_arc_in_the_plain_rule(fake) -> None:
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=())
+    assert not p.feasible and fake.calls == [("single", "warm start")]
+
+
+def test_a_failed_multi_arc_goes_on_to_the_single_arc_retries(fake) -> None:
+    fake.multi_ok = False
+    fake.single_ok = {"smoothed saturation"}
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRY_STRATEGIES)
+    assert p.feasible
+    assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "smoothed saturation"]
+
+
+@pytest.mark.parametrize(
+    ("task", "guess", "final_time"),
+    [
+        (_task("pmp", base=True), _result(True, 0.9), None),  # base bound inside the PMP
+        (_task(), None, None),  # cold start: no best solution
+        (_task(), _result(True, 0.9), 2.0),  # another t_f (minimum-time search)
+    ],
+)
+def test_no_multi_arc_where_it_does_not_apply(fake, task, guess, final_time) -> None:
+    evaluate_probe(task, 1.0, guess, final_time, retries=(MULTI_ARC, "fine mesh"))
+    assert all(solver == "single" for solver, _ in fake.calls)
+    assert ("single", "fine mesh") in fake.calls
+
+
+def test_the_plain_search_passes_no_retries(monkeypatch) -> None:
+    # max_payload(robust=False) is ``--plain``: its prober gets no retry strategies
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def prober(task, bracket, direct, strategies, robust, history, best_mesh=None):
+        seen["strategies"] = strategies
+        raise Stop
+
+    from maxload.search import payload as payload_module
+
+    monkeypatch.setattr(payload_module, "_Prober", prober)
+    monkeypatch.setattr(payload_module, "static_shortfalls", lambda task, mp: [])
+    with pytest.raises(Stop):
+        payload_module.max_payload(maxload.load_task("single-link"), robust=False, certify=False)
+    assert seen["strategies"] == ()
+
+
+def test_unknown_retry_is_refused() -> None:
+    with pytest.raises(InvalidValueError, match="retries"):
+        evaluate_probe(_task(), 1.0, None, retries=("multi arc",))
+
+
+def test_multi_arc_rescues_wheeled_2link_at_its_direct_limit() -> None:
+    task = maxload.load_task("wheeled-2link")
+    best = solve_tpbvp(task, 23.85)
+    assert best.success
+    single = solve_tpbvp(task, 23.9, guess=best, continuation=False)
+    assert not single.success  # the premise: the single-arc warm start fails here
+    p, sol, ver = evaluate_probe(task, 23.9, best, retries=RETRY_STRATEGIES)
+    assert p.feasible, p.message
+    assert [a["strategy"] for a in p.attempts][:2] == ["warm start", MULTI_ARC]
+    assert p.attempts[1]["status"] == FEASIBLE
+    assert ver.passed and maxload.verify(sol, task).passed
+    # the next probe warm-starts from the multi-arc solution (its mesh and PPoly)
+    again = solve_tpbvp(task, 23.9, guess=sol, continuation=False)
+    assert again.success
