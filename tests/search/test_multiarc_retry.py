@@ -18,7 +18,7 @@ import maxload
 from maxload.errors import InvalidValueError
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.search import probe as probe_module
-from maxload.search.outcomes import FEASIBLE, NOT_CONVERGED
+from maxload.search.outcomes import FEASIBLE, NOT_CONVERGED, VERIFICATION_FAILED
 from maxload.search.probe import MULTI_ARC, RETRY_STRATEGIES, evaluate_probe
 
 
@@ -39,23 +39,28 @@ def _result(success: bool, payload: float = 1.0):
 @pytest.fixture
 def fake(monkeypatch):
     """Fake single- and multi-arc solvers; ``calls`` lists (solver, strategy)."""
-    state = SimpleNamespace(calls=[], single_ok=set(), multi_ok=True)
+    state = SimpleNamespace(calls=[], single_ok=set(), multi_ok=True, unverified=set())
 
     def single(task, payload, guess=None, *, final_time=None, continuation=True, strategy=""):
         state.calls.append(("single", strategy))
-        return _result(strategy in state.single_ok, payload)
+        r = _result(strategy in state.single_ok | state.unverified, payload)
+        r.unverified = strategy in state.unverified
+        return r
 
     def multi(task, payload, guess, **kwargs):
         state.calls.append(("multi", guess))
         return _result(state.multi_ok, payload)
 
     def check(task, payload, sol, final_time):
+        if getattr(sol, "unverified", False):
+            return VERIFICATION_FAILED, "fake", None, None
         return (FEASIBLE if sol.success else NOT_CONVERGED), "fake", None, None
 
     monkeypatch.setattr(probe_module, "solve_tpbvp", single)
     monkeypatch.setattr(probe_module, "solve_multiarc", multi)
     monkeypatch.setattr(probe_module, "check_solution", check)
     monkeypatch.setattr(probe_module, "infeasibility_proof", lambda *a, **k: "")
+    monkeypatch.setattr(probe_module, "direct_guess", lambda *a: _result(True))
     return state
 
 
@@ -127,6 +132,26 @@ def test_the_plain_search_passes_no_retries(monkeypatch) -> None:
     with pytest.raises(Stop):
         payload_module.max_payload(maxload.load_task("single-link"), robust=False, certify=False)
     assert seen["strategies"] == ()
+
+
+@pytest.mark.parametrize("unverified", [False, True])
+def test_a_scout_refines_a_verification_failure_and_retries_nothing_else(fake, unverified) -> None:
+    # direct bracketing's way down: one direct-guess solve; only a converged solution
+    # that failed verification is refined on a finer mesh
+    fake.unverified = {"warm start"} if unverified else set()
+    direct = SimpleNamespace()
+    p, _sol, _ver = evaluate_probe(
+        _task(),
+        1.0,
+        _result(True, 0.9),
+        retries=("fine mesh",),
+        direct=direct,
+        first="direct guess",
+        single=True,
+    )
+    assert fake.calls[0] == ("single", "warm start")  # the single solve of the direct guess
+    assert fake.calls[1:] == ([("single", "fine mesh")] if unverified else [])
+    assert p.attempts[0]["strategy"] == "direct guess"
 
 
 def test_unknown_retry_is_refused() -> None:

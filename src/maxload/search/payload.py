@@ -192,7 +192,8 @@ class _Prober:
         ``resumed``: certification's resumed search; ``confirm``: a failure tried
         again from the best solution; ``first``: ``"warm start"``, ``"direct guess"``
         or ``"proof"`` (not solved); ``scout``: direct bracketing's way down, no
-        retries (its failure is confirmed later).
+        retries but the refinement of a verification failure (a failure is confirmed
+        later).
         """
         b = self.bracket
         key = (round(mp, REPLAY_DECIMALS), None if b.best is None else float(b.best))
@@ -208,8 +209,8 @@ class _Prober:
             or confirm
             or resumed
         )
-        if scout:
-            retries: tuple[str, ...] = ()
+        if scout:  # a verification failure refined, nothing else (evaluate_probe's single)
+            retries: tuple[str, ...] = tuple(r for r in self.strategies if r == "fine mesh")
         elif near:
             retries = self.strategies
         else:  # farther up: only the direct guess before it counts as not converged

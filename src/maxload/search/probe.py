@@ -223,7 +223,11 @@ def evaluate_probe(
         A ``"direct guess"`` first attempt is one solve_bvp run, without the
         R-continuation that follows a failed one otherwise (direct bracketing's way
         down, where a failure only sends the search lower: on ur5-track-gravity at
-        30 kg the continuation's five solves took 150 of the probe's 184 s, all failed).
+        30 kg the continuation's five solves took 150 of the probe's 184 s, all failed);
+        of ``retries`` only ``"fine mesh"`` after a verification failure is tried
+        (a converged solution refined: on wheeled-3link-strong the way down's
+        verification failures at 29.875, 29.625 and 29.125 kg sent the search 1.75 kg
+        below the limit, where one refinement each, 1–2 s, would have passed).
 
     Returns
     -------
@@ -284,6 +288,8 @@ def evaluate_probe(
     elif robust and (outcome in UNPROVEN or (outcome == BASE_OVER and direct_first)):
         tried = at is not None
         order = retry_order(retries, outcome, direct_first=direct_first, direct_tried=tried)
+        if single and outcome != VERIFICATION_FAILED:
+            order = []
         for strategy in order:
             # a verification failure converged: refine its own solution, not the warm start
             g = sol if outcome == VERIFICATION_FAILED and sol.success else guess
