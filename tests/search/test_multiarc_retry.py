@@ -100,6 +100,22 @@ def test_a_failed_multi_arc_goes_on_to_the_single_arc_retries(fake) -> None:
     assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "smoothed saturation"]
 
 
+def test_an_unverified_multi_arc_solution_is_refined_next(fake, monkeypatch) -> None:
+    fake.multi_ok = True
+    fake.single_ok = {"fine mesh"}
+    real_multi = probe_module.solve_multiarc
+
+    def unverified(*args, **kwargs):
+        r = real_multi(*args, **kwargs)
+        r.unverified = True
+        return r
+
+    monkeypatch.setattr(probe_module, "solve_multiarc", unverified)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRY_STRATEGIES)
+    assert p.feasible
+    assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "fine mesh"]
+
+
 @pytest.mark.parametrize(
     ("task", "guess", "final_time"),
     [

@@ -290,7 +290,8 @@ def evaluate_probe(
         order = retry_order(retries, outcome, direct_first=direct_first, direct_tried=tried)
         if single and outcome != VERIFICATION_FAILED:
             order = []
-        for strategy in order:
+        while order:
+            strategy = order.pop(0)
             # a verification failure converged: refine its own solution, not the warm start
             g = sol if outcome == VERIFICATION_FAILED and sol.success else guess
             if strategy == MULTI_ARC and not multi_arc_applies(task, guess, final_time):
@@ -319,6 +320,12 @@ def evaluate_probe(
                 break
             if res[0].success and not sol.success:
                 sol, outcome, msg, ver, ratio = res  # keep a converged one
+            if strategy == MULTI_ARC and res[1] == VERIFICATION_FAILED and "fine mesh" in order:
+                # converged, its structure holding, but too coarse for the replay: refine it
+                # next (wheeled-3link-strong at 30.125 kg: the smoothed saturation between
+                # took 7 s and failed)
+                order.remove("fine mesh")
+                order.insert(0, "fine mesh")
     if robust and len(attempts) > 1:
         log.info(
             "probe m_p = %.4g kg: %s after %d retries (%s)",
