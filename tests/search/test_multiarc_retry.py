@@ -5,7 +5,9 @@ single-arc warm start, from the best solution (the warm start), never in the pla
 Fig. 1 test (no retries), never without a warm start, and never under the base-drive
 bound inside the PMP.  On ``wheeled-2link`` (direct limit 23.9 kg): warm-started
 from the converged solution at 23.85 kg, the single-arc TPBVP at 23.9 kg diverges
-(status 6) and the multi-arc TPBVP converges, and the probe passes ``verify``.
+(status 6) and the multi-arc TPBVP converges, and the probe passes ``verify``; the
+single-arc warm start from that multi-arc solution converges, and a checkpoint of its
+mesh rebuilds a solution that passes again.
 """
 
 from __future__ import annotations
@@ -17,9 +19,11 @@ import pytest
 import maxload
 from maxload.errors import InvalidValueError
 from maxload.indirect.bvp import solve_tpbvp
+from maxload.results.checkpoint import read_best_mesh, write_best_mesh
 from maxload.search import probe as probe_module
 from maxload.search.outcomes import FEASIBLE, NOT_CONVERGED, VERIFICATION_FAILED
-from maxload.search.probe import MULTI_ARC, RETRY_STRATEGIES, evaluate_probe
+from maxload.search.probe import MULTI_ARC, RETRY_STRATEGIES, check_solution, evaluate_probe
+from maxload.search.resume import solution_from_mesh
 
 
 def _result(success: bool, payload: float = 1.0):
@@ -175,7 +179,7 @@ def test_unknown_retry_is_refused() -> None:
         evaluate_probe(_task(), 1.0, None, retries=("multi arc",))
 
 
-def test_multi_arc_rescues_wheeled_2link_at_its_direct_limit() -> None:
+def test_multi_arc_rescues_wheeled_2link_at_its_direct_limit(tmp_path) -> None:
     task = maxload.load_task("wheeled-2link")
     best = solve_tpbvp(task, 23.85)
     assert best.success
@@ -189,3 +193,7 @@ def test_multi_arc_rescues_wheeled_2link_at_its_direct_limit() -> None:
     # the next probe warm-starts from the multi-arc solution (its mesh and PPoly)
     again = solve_tpbvp(task, 23.9, guess=sol, continuation=False)
     assert again.success
+    # and a checkpoint's best mesh of it rebuilds a solution that passes again
+    write_best_mesh(tmp_path, sol)
+    rebuilt = solution_from_mesh(task, read_best_mesh(tmp_path))
+    assert check_solution(task, 23.9, rebuilt, None)[0] == FEASIBLE
