@@ -124,21 +124,24 @@ def test_solve_out_writes_the_figures_unless_no_plot(tmp_path, solved):
 
 
 def test_solve_progress_on_stderr_table_on_stdout(tmp_path):
-    proc = ok(run("solve", TASK))  # no --out: nothing written
+    # Fig. 1 from m_p,min: several probes to show (the default brackets from the direct limit)
+    proc = ok(run("solve", TASK, "--bracketing", "fig1"))  # no --out: nothing written
     probe_lines = [line for line in proc.stderr.splitlines() if line.lstrip().startswith("probe")]
     assert len(probe_lines) >= 3
     assert all("bracket" in line and "kg" in line for line in probe_lines)
     assert any("feasible" in line for line in probe_lines)
     assert not re.search(r"^\s*probe\s+\d", proc.stdout, re.M)  # progress only on stderr
     assert re.search(r"^payload\s+[\d.]+ kg$", proc.stdout, re.M)
-    as_json = json.loads(ok(run("solve", TASK, "--json")).stdout)
+    as_json = json.loads(ok(run("solve", TASK, "--bracketing", "fig1", "--json")).stdout)
     assert as_json["payload"] > 0 and len(as_json["probes"]) == len(probe_lines)
 
 
-def test_resume_gives_the_uninterrupted_result(tmp_path, solved):
+def test_resume_gives_the_uninterrupted_result(tmp_path):
+    # Fig. 1 from m_p,min: a search long enough to interrupt after 3 probes
+    rule = ("--bracketing", "fig1")
     out = tmp_path / "r"
     stop = 3
-    proc = run("solve", TASK, "--out", str(out), env={STOP_ENV: str(stop)})
+    proc = run("solve", TASK, *rule, "--out", str(out), env={STOP_ENV: str(stop)})
     assert proc.returncode == 130, proc.stderr
     assert "Traceback" not in proc.stderr
     assert "--resume" in proc.stderr
@@ -151,9 +154,10 @@ def test_resume_gives_the_uninterrupted_result(tmp_path, solved):
     # a partial result is a result, but has nothing to plot
     bad_input(run("plot", str(out)), "no trajectory")
 
-    proc = ok(run("solve", TASK, "--out", str(out), "--resume"))
+    proc = ok(run("solve", TASK, *rule, "--out", str(out), "--resume"))
     assert proc.stderr.count("(replayed)") == stop
-    full, again = summary(solved), summary(out)
+    full = json.loads(ok(run("solve", TASK, *rule, "--json")).stdout)
+    again = summary(out)
     assert again["status"] == "complete"
     assert again["payload"] == full["payload"]
     assert [p["value"] for p in again["probes"]] == [p["value"] for p in full["probes"]]
@@ -318,7 +322,20 @@ def test_solve_direct_multistart_records_every_optimum():
 
 def test_solve_both_compares_the_methods(tmp_path):
     out = tmp_path / "b"
-    proc = ok(run("solve", TASK, "--method", "both", "--nodes", "60", "--out", str(out)))
+    proc = ok(
+        run(
+            "solve",
+            TASK,
+            "--method",
+            "both",
+            "--nodes",
+            "60",
+            "--bracketing",
+            "fig1",
+            "--out",
+            str(out),
+        )
+    )
     assert any(line.lstrip().startswith("probe") for line in proc.stderr.splitlines())
     assert "direct method on single-link" in proc.stderr
     rows = {

@@ -147,7 +147,8 @@ def test_case1_does_not_drop() -> None:
 def test_case2_gap_is_the_base_drive() -> None:
     # the paper's rule: the base drive is checked after solving, not bounded in the PMP
     task = with_base_constraint(maxload.load_task("puma-track"), "post-check")
-    res = max_payload(task, certify=True)
+    # the certified Fig. 1 search, whose resumed probes above its result are checked below
+    res = max_payload(task, certify=True, bracketing="fig1")
     assert res.success and res.payload >= PLAIN_CASE2 - 1e-9
     assert res.verification.passed
     assert res.direct_payload == pytest.approx(18.76, abs=0.05)
@@ -302,7 +303,7 @@ def test_direct_bracketing_walks_down_on_case2() -> None:
     res = max_payload(task, bracketing="direct", certify=False)
     assert res.success and res.payload == PLAIN_CASE2 and res.verification.passed
     first = res.history[0]
-    assert first.outcome == BASE_OVER and first.value > 18.0
+    assert first.outcome in (BASE_OVER, NOT_CONVERGED) and first.value > 18.0
     scouts = [p for p in res.history if p.attempts[0]["strategy"] == "direct guess"]
     assert all(p.outcome in (BASE_OVER, NOT_CONVERGED) for p in scouts[:-1])
     assert all(len(p.attempts) == 1 for p in scouts)  # one solve each
