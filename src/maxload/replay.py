@@ -1,7 +1,8 @@
-"""What an open-loop replay of a direct solution can show on an open-loop unstable arm.
+"""What an open-loop replay of a solution can show on an open-loop unstable arm.
 
-A replay (:func:`maxload.verification.verify_direct`) drives the true dynamics, open
-loop, with the torque the transcription assumes, from x₀.  It leaves the discrete
+A replay (:func:`maxload.verification.verify_direct`, :func:`maxload.verification.verify`)
+drives the true dynamics, open loop, with the solution's torque (the one the transcription
+assumes; Eq. 32 on the TPBVP's interpolant), from x₀.  It leaves the discrete
 solution by the scheme's local error on every interval, the *defect*
 
     d_k = x_sim(t_{k+1}; x_k) − x_{k+1}
@@ -23,8 +24,8 @@ final error below 1e-3 would need defects below 5e-10 on every interval — no m
 that (with the limits 2.4e4; Hermite–Simpson on 200 nodes then ends 1.2e-3 away from x₀,
 as (1) predicts, and passes the segments with 6.0e-4: ``docs/direct-replay.md``).
 
-The package's criterion (:func:`replay_segments`): the replay restarts from the solution's
-own state wherever the linearised growth since the last restart would exceed
+The package's criterion (:func:`segmented_replay`, for both methods): the replay restarts
+from the solution's own state wherever the linearised growth since the last restart would exceed
 :data:`SEGMENT_GROWTH`, and every segment must end within the tolerance of the solution.
 On an arm whose growth over the whole motion stays below it (Cases 1 and 2: 12 and 20)
 this is the plain replay from x₀.  On an unstable one it asks of each stretch what the
@@ -32,6 +33,12 @@ plain replay asks of a stable arm: that the defects, amplified by at most
 :data:`SEGMENT_GROWTH`, stay below the tolerance; and it still integrates the true
 dynamics open loop over every stretch, so a solution whose torques do not produce its
 motion fails there.  (1) is reported beside it (``predicted_error``) for the comparison.
+
+A TPBVP solution (:func:`~maxload.verification.verify`) is judged the same way, its
+segments placed on solve_bvp's mesh: its defects are those of solve_bvp's collocation
+(the interpolant's residual, below the solver's tolerance) and grow alike (the UR5 on its
+track at 15–26 kg: growth 2e5–4e9, plain replay errors 1e-2–1e-1).  There the defects are
+not measured (one integration per mesh node; ``predicted_error`` is NaN) unless asked.
 """
 
 from __future__ import annotations
@@ -45,7 +52,7 @@ from scipy.integrate import solve_ivp
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    from maxload.direct.solve import DirectResult
+    from maxload.trajectory import Trajectory
 
 #: Largest linearised growth ‖Φ(t_b, t_a)‖₂ of a replay segment [1].
 SEGMENT_GROWTH = 100.0
@@ -75,8 +82,55 @@ def expm_stack(A: np.ndarray) -> np.ndarray:
 
 
 @dataclass
+class Replay:
+    """A forward simulation: x(t_f) and the simulated states on the check grid."""
+
+    final_state: np.ndarray  # (2m,)
+    states: np.ndarray  # (2m, G) on the grid
+
+
+def replay_from(
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    breaks: np.ndarray,
+    x0: np.ndarray,
+    rtol: float,
+    atol: float,
+    grid: np.ndarray,
+) -> Replay | tuple[float, str]:
+    """Integrate ``rhs`` from x₀ interval by interval over ``breaks`` (DOP853, dense output).
+
+    The plain replay of both verifications (``breaks``: the direct mesh, or [0, t_f] for a
+    TPBVP solution, whose Eq. 32 torque is one function of time).  Returns the replay, or
+    ``(t_k [s], solve_ivp's message)`` for the interval that failed.  The states on
+    ``grid`` come from the dense output of the interval holding each point.
+    """
+    x = x0
+    pieces = []
+    for k in range(breaks.size - 1):
+        sol = solve_ivp(
+            rhs,
+            (breaks[k], breaks[k + 1]),
+            x,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+        )
+        if not sol.success:
+            return float(breaks[k]), sol.message
+        pieces.append(sol.sol)
+        x = sol.y[:, -1]
+    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
+    xs = np.empty((x.size, grid.size))
+    for i in np.unique(k):
+        sel = k == i
+        xs[:, sel] = pieces[i](grid[sel])
+    return Replay(x, xs)
+
+
+@dataclass
 class ReplayGrowth:
-    """The defects of a direct solution and their linearised growth (module docstring).
+    """The defects of a solution and their linearised growth (module docstring).
 
     Attributes
     ----------
@@ -103,30 +157,36 @@ class ReplayGrowth:
 
 
 def replay_growth(
-    result: DirectResult,
+    result: Trajectory,
     rhs: Callable[[float, np.ndarray], np.ndarray],
-    jacobian: Callable[[float, np.ndarray, np.ndarray], np.ndarray],
+    linearisation: Callable[[float], np.ndarray],
     breaks: np.ndarray,
     rtol: float,
     atol: float,
     max_growth: float = SEGMENT_GROWTH,
+    *,
+    defects: bool = True,
 ) -> ReplayGrowth:
-    """Defects, transition matrices and replay segments of a direct solution.
+    """Defects, transition matrices and replay segments of a solution.
 
     Parameters
     ----------
     result
-        The direct solution (its ``state`` and ``torque`` interpolants).
+        The solution (its ``state`` interpolant; a direct or a TPBVP solution).
     rhs
         ẋ = f(t, x) with the solution's torque, ``(t [s], x (2m,)) → (2m,)``.
-    jacobian
-        ∂f/∂x ``(t [s], x (2m,), u (m,)) → (2m, 2m)``.
+    linearisation
+        ∂f/∂x along the solution, ``t [s] → (2m, 2m)``.
     breaks : (K + 1,) [s]
         The mesh nodes (the torque is smooth between them).
     rtol, atol
         Integration tolerances of the interval replays.
     max_growth
         Largest growth of a segment [1].
+    defects
+        Whether to replay every interval from the solution's own state for the defects
+        and Eq. (1)'s prediction (K integrations); without, ``defects`` is (2m, 0) and
+        ``max_defect``, ``predicted_error`` are NaN.
 
     Returns
     -------
@@ -135,15 +195,15 @@ def replay_growth(
     X = result.state(breaks)
     K = breaks.size - 1
     n = X.shape[0]
-    defects = np.empty((n, K))
+    d = np.empty((n, K if defects else 0))
     rates = np.empty((K, n, n))
     rate = -np.inf
     for k in range(K):
         a, b = float(breaks[k]), float(breaks[k + 1])
-        sol = solve_ivp(rhs, (a, b), X[:, k], method="DOP853", rtol=rtol, atol=atol)
-        defects[:, k] = (sol.y[:, -1] if sol.success else np.full(n, np.nan)) - X[:, k + 1]
-        mid = 0.5 * (a + b)
-        fx = jacobian(mid, result.state(mid), result.torque(mid))
+        if defects:
+            sol = solve_ivp(rhs, (a, b), X[:, k], method="DOP853", rtol=rtol, atol=atol)
+            d[:, k] = (sol.y[:, -1] if sol.success else np.full(n, np.nan)) - X[:, k + 1]
+        fx = linearisation(0.5 * (a + b))
         rate = max(rate, float(np.max(np.linalg.eigvals(fx).real)))
         rates[k] = fx * (b - a)
     transitions = expm_stack(rates)  # Φ(t_{k+1}, t_k) ≈ exp(∂f/∂x(t_mid) h)
@@ -151,7 +211,8 @@ def replay_growth(
     predicted = np.zeros(n)
     total = np.eye(n)
     for k in range(K - 1, -1, -1):
-        predicted += total @ defects[:, k]
+        if defects:
+            predicted += total @ d[:, k]
         total = total @ transitions[k]
     starts = [0]
     since = np.eye(n)
@@ -161,32 +222,35 @@ def replay_growth(
             starts.append(k)
             since = transitions[k].copy()
     return ReplayGrowth(
-        defects=defects,
-        max_defect=float(np.nanmax(np.abs(defects))) if K else 0.0,
+        defects=d,
+        max_defect=float(np.nanmax(np.abs(d))) if defects and K else np.nan if K else 0.0,
         growth=float(np.linalg.norm(total, 2)),
         unstable_rate=rate,
-        predicted_error=float(np.max(np.abs(predicted))),
+        predicted_error=float(np.max(np.abs(predicted))) if defects else np.nan,
         starts=np.asarray(starts, dtype=int),
     )
 
 
 def segment_error(
     rhs: Callable[[float, np.ndarray], np.ndarray],
-    result: DirectResult,
+    result: Trajectory,
     breaks: np.ndarray,
     starts: np.ndarray,
     final_state: np.ndarray,
     rtol: float,
     atol: float,
+    target: np.ndarray | None = None,
 ) -> float:
     """The largest end error of the replays restarted at ``breaks[starts]`` [rad, rad/s].
 
     Each segment runs, interval by interval (DOP853), from the solution's state at its
-    first node to its last node; with one segment this is the error of ``final_state``,
-    the end of the replay from x₀, against x(t_f).
+    first node to its last node, and is compared with the solution's state there; the
+    last one with ``target`` (default: the solution's x(t_f)).  With one segment this is
+    the error of ``final_state``, the end of the replay from x₀, against ``target``.
     """
+    target = result.state(breaks[-1]) if target is None else np.asarray(target)
     if starts.size == 1:
-        return float(np.max(np.abs(final_state - result.state(breaks[-1]))))
+        return float(np.max(np.abs(final_state - target)))
     ends = np.append(starts[1:], breaks.size - 1)
     worst = 0.0
     for a, b in zip(starts, ends, strict=True):
@@ -198,8 +262,88 @@ def segment_error(
             if not sol.success:
                 return np.inf
             x = sol.y[:, -1]
-        worst = max(worst, float(np.max(np.abs(x - result.state(breaks[b])))))
+        end = target if b == breaks.size - 1 else result.state(breaks[b])
+        worst = max(worst, float(np.max(np.abs(x - end))))
     return worst
 
 
-__all__ = ["SEGMENT_GROWTH", "ReplayGrowth", "expm_stack", "replay_growth", "segment_error"]
+@dataclass
+class SegmentedReplay:
+    """The package's replay criterion applied to one solution (module docstring).
+
+    Attributes
+    ----------
+    growth : ReplayGrowth
+        The linearised growth, the segments' starts (and the defects where measured).
+    segment_error : float [rad, rad/s, m, m/s]
+        The largest end error of the segments: the plain replay's final error when there
+        is one segment.
+    """
+
+    growth: ReplayGrowth
+    segment_error: float
+
+    @property
+    def segments(self) -> int:
+        """Replay segments (1: the plain replay from x₀)."""
+        return int(self.growth.starts.size)
+
+    def fields(self) -> dict:
+        """The keyword fields of a :class:`~maxload.verification.Verification`."""
+        g = self.growth
+        return {
+            "segment_error": self.segment_error,
+            "segments": self.segments,
+            "growth": g.growth,
+            "unstable_rate": g.unstable_rate,
+            "predicted_error": g.predicted_error,
+            "max_defect": g.max_defect,
+        }
+
+    def describe(self, tolerance: float, final_error: float) -> str:
+        """The verification message's clause on the replay."""
+        n = self.segments
+        g = self.growth
+        predicted = "" if np.isnan(g.predicted_error) else f", predicted {g.predicted_error:.2e}"
+        return (
+            f"replay error {self.segment_error:.2e} (≤ {tolerance:g}) over {n} segment"
+            f"{'s' if n > 1 else ''} of growth ≤ {SEGMENT_GROWTH:g} (from x₀ to t_f: "
+            f"{final_error:.2e}{predicted}, growth {g.growth:.3g})"
+        )
+
+
+def segmented_replay(
+    result: Trajectory,
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    linearisation: Callable[[float], np.ndarray],
+    breaks: np.ndarray,
+    final_state: np.ndarray,
+    rtol: float,
+    atol: float,
+    *,
+    target: np.ndarray | None = None,
+    defects: bool = True,
+) -> SegmentedReplay:
+    """The segmented replay of a solution whose replay from x₀ ended at ``final_state``.
+
+    The one implementation of the criterion for both methods: :func:`replay_growth`
+    places the segments, :func:`segment_error` replays them (with one segment it is the
+    replay from x₀ already done, ``final_state`` against ``target``, so nothing more is
+    integrated).  Arguments as there.
+    """
+    growth = replay_growth(result, rhs, linearisation, breaks, rtol, atol, defects=defects)
+    error = segment_error(rhs, result, breaks, growth.starts, final_state, rtol, atol, target)
+    return SegmentedReplay(growth, error)
+
+
+__all__ = [
+    "SEGMENT_GROWTH",
+    "Replay",
+    "ReplayGrowth",
+    "SegmentedReplay",
+    "expm_stack",
+    "replay_from",
+    "replay_growth",
+    "segment_error",
+    "segmented_replay",
+]

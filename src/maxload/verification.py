@@ -18,9 +18,11 @@ for Case 1.  It evaluates the base motion once per call for control and dynamics
 uses scalar fast paths that give the same numbers as the plain version bit for bit.
 
 Direct solutions (:func:`verify_direct`): the torque the scheme assumes between the
-collocation points, integrated interval by interval; on an open-loop unstable arm the
+collocation points, integrated interval by interval.  Both methods are judged by one
+criterion (:func:`maxload.replay.segmented_replay`): on an open-loop unstable arm the
 replay restarts from the solution's state where the linearised growth since the last
-restart reaches :data:`~maxload.replay.SEGMENT_GROWTH` (:mod:`maxload.replay` says why).
+restart reaches :data:`~maxload.replay.SEGMENT_GROWTH` (:mod:`maxload.replay` says why);
+below it (the paper's cases) it is the replay from x₀.
 
 Both also check the answer's own motion (the solution's q, v on the grid) against
 the arm's joint position and speed limits (the URDF's or the task's ``[limits]``):
@@ -39,7 +41,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import solve_ivp
 from scipy.interpolate import PPoly
 
 from maxload.dynamics import _index_slice, _solve
@@ -47,7 +48,7 @@ from maxload.indirect.bvp import TPBVPResult, solution_control
 from maxload.indirect.control import point_control
 from maxload.indirect.pmp import PMPProblem, build_problem
 from maxload.model.joint_limits import LimitViolation, limit_violations
-from maxload.replay import SEGMENT_GROWTH, replay_growth, segment_error
+from maxload.replay import Replay, replay_from, segmented_replay
 from maxload.task import limit_settings
 
 if TYPE_CHECKING:
@@ -78,9 +79,9 @@ class Verification:
     Attributes
     ----------
     passed : bool
-        Final error ≤ :data:`FINAL_ERROR_TOLERANCE` and bound violation ≤ :data:`BOUND_TOLERANCE`.
+        Segment error ≤ :data:`FINAL_ERROR_TOLERANCE` and bound violation ≤ :data:`BOUND_TOLERANCE`.
     final_error : float
-        Largest |x(t_f) − x_f| component of the simulated state [rad, rad/s].
+        Largest |x(t_f) − x_f| component of the state simulated from x₀ [rad, rad/s].
     final_state : (2m,) array
     bound_violation : float
         Largest relative violation max(u − U⁺(v), U⁻(v) − u, 0) / K₁ on the fine grid, with
@@ -94,6 +95,20 @@ class Verification:
     joint_limits : list of LimitViolation
         The worst excursion of each joint beyond its position and speed limits
         along the solution's motion (empty: within every limit).
+    segment_error : float [rad, rad/s, m, m/s]
+        The largest end error of the replay segments (:mod:`maxload.replay`): the
+        replay from x₀ (``final_error``) when the arm's linearised growth over the
+        motion stays below :data:`~maxload.replay.SEGMENT_GROWTH`; what ``passed`` judges.
+    segments : int
+        Replay segments (1: the plain replay from x₀).
+    growth : float [1]
+        ‖Φ(t_f, 0)‖₂, the linearised open-loop growth along the solution.
+    unstable_rate : float [1/s]
+        The largest real part of an eigenvalue of ∂f/∂x along the solution.
+    predicted_error, max_defect : float [rad, rad/s, m, m/s]
+        The plain replay's first-order final error from the defects and the growth
+        (:mod:`maxload.replay`, Eq. 1); the largest defect of one mesh interval (NaN
+        where the defects were not measured: :func:`verify`).
     """
 
     passed: bool
@@ -105,6 +120,12 @@ class Verification:
     grid_points: int
     message: str
     joint_limits: list[LimitViolation] = field(default_factory=list)
+    segment_error: float = np.inf
+    segments: int = 0
+    growth: float = np.nan
+    unstable_rate: float = np.nan
+    predicted_error: float = np.nan
+    max_defect: float = np.nan
 
     @property
     def limits_respected(self) -> bool:
@@ -123,6 +144,12 @@ class Verification:
             "base_bound_violation": float(self.base_bound_violation),
             "grid_points": int(self.grid_points),
             "message": self.message,
+            "segment_error": float(self.segment_error),
+            "segments": int(self.segments),
+            "growth": float(self.growth),
+            "unstable_rate": float(self.unstable_rate),
+            "predicted_error": float(self.predicted_error),
+            "max_defect": float(self.max_defect),
         }
 
 
@@ -265,46 +292,6 @@ def open_loop_rhs(task, problem: PMPProblem, result: TPBVPResult) -> Callable:
 
 # ------------------------------------------------------------ the replay core
 @dataclass
-class _Replay:
-    """A forward simulation: x(t_f) and the simulated states on the check grid."""
-
-    final_state: np.ndarray  # (2m,)
-    states: np.ndarray  # (2m, G) on the grid
-
-
-def _replay(
-    rhs: Callable, breaks: np.ndarray, x0: np.ndarray, rtol: float, atol: float, grid: np.ndarray
-) -> _Replay | tuple[float, str]:
-    """Integrate ``rhs`` from x₀ interval by interval over ``breaks`` (DOP853, dense output).
-
-    Returns the replay, or ``(t_k [s], solve_ivp's message)`` for the interval that failed.
-    The states on ``grid`` come from the dense output of the interval holding each point.
-    """
-    x = x0
-    pieces = []
-    for k in range(breaks.size - 1):
-        sol = solve_ivp(
-            rhs,
-            (breaks[k], breaks[k + 1]),
-            x,
-            method="DOP853",
-            rtol=rtol,
-            atol=atol,
-            dense_output=True,
-        )
-        if not sol.success:
-            return float(breaks[k]), sol.message
-        pieces.append(sol.sol)
-        x = sol.y[:, -1]
-    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
-    xs = np.empty((x.size, grid.size))
-    for i in np.unique(k):
-        sel = k == i
-        xs[:, sel] = pieces[i](grid[sel])
-    return _Replay(x, xs)
-
-
-@dataclass
 class _Measured:
     """What the replay core measures: final error and the bound violations on the grid."""
 
@@ -317,7 +304,7 @@ class _Measured:
 def _measure(
     task: Task,
     problem: PMPProblem,
-    replay: _Replay,
+    replay: Replay,
     grid: np.ndarray,
     u: np.ndarray,
     own_v: np.ndarray,
@@ -377,9 +364,25 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
     # function of time only, smooth between switches (a piecewise-linear interpolation of
     # u on a grid would put a kink at every grid point and cost the integrator ~5× the steps)
     rhs = open_loop_rhs(task, problem, result)
-    replay = _replay(rhs, np.array([0.0, tf]), problem.x0, VERIFY_RTOL, VERIFY_ATOL, nodes)
-    if not isinstance(replay, _Replay):
+    replay = replay_from(rhs, np.array([0.0, tf]), problem.x0, VERIFY_RTOL, VERIFY_ATOL, nodes)
+    if not isinstance(replay, Replay):
         return Verification(*_failed(m, grid_points, f"forward integration failed: {replay[1]}"))
+    dyn, control = problem.dynamics, open_loop_control(task, problem, result)
+
+    def linearisation(t: float) -> np.ndarray:
+        return dyn.jacobians(t, result.state(t), control(t, dyn.base_motion(t)))[0]
+
+    seg = segmented_replay(
+        result,
+        rhs,
+        linearisation,
+        np.unique(result.t),
+        replay.final_state,
+        VERIFY_RTOL,
+        VERIFY_ATOL,
+        target=problem.xf,
+        defects=False,
+    )
     own = result.raw.sol(nodes)
     own_v = own[m : 2 * m]
     got = _measure(task, problem, replay, nodes, u_nodes, own_v)
@@ -390,12 +393,12 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         got.simulated_bound_violation,
     )
     passed = (
-        final_error <= FINAL_ERROR_TOLERANCE
+        seg.segment_error <= FINAL_ERROR_TOLERANCE
         and viol <= BOUND_TOLERANCE
         and sim_viol <= SIMULATED_BOUND_TOLERANCE
     )
     msg = (
-        f"final error {final_error:.2e} (≤ {FINAL_ERROR_TOLERANCE:g}), "
+        seg.describe(FINAL_ERROR_TOLERANCE, final_error) + ", "
         f"bound violation {viol:.2e} (≤ {BOUND_TOLERANCE:g}) on the solution, "
         f"{sim_viol:.2e} (≤ {SIMULATED_BOUND_TOLERANCE:g}) on the simulated motion"
         + _limits_note(limits)
@@ -410,6 +413,7 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         nodes.size,
         msg,
         limits,
+        **seg.fields(),
     )
 
 
@@ -431,43 +435,15 @@ class DirectVerification(Verification):
         torques at the collocation points [1].
     point_base_bound_violation : float
         The same for the base drive (0 when the task gives no base bounds) [1].
-    segment_error : float [rad, rad/s, m, m/s]
-        The largest end error of the replay segments (:mod:`maxload.replay`): the
-        replay from x₀ (``final_error``) when the arm's linearised growth over the
-        motion stays below :data:`~maxload.replay.SEGMENT_GROWTH`; what ``passed`` judges.
-    segments : int
-        Replay segments (1: the plain replay from x₀).
-    growth : float [1]
-        ‖Φ(t_f, 0)‖₂, the linearised open-loop growth along the solution.
-    unstable_rate : float [1/s]
-        The largest real part of an eigenvalue of ∂f/∂x along the solution.
-    predicted_error, max_defect : float [rad, rad/s, m, m/s]
-        The plain replay's first-order final error from the defects and the growth
-        (:mod:`maxload.replay`, Eq. 1); the largest defect of one mesh interval.
     """
 
     point_bound_violation: float = 0.0
     point_base_bound_violation: float = 0.0
-    segment_error: float = np.inf
-    segments: int = 0
-    growth: float = np.nan
-    unstable_rate: float = np.nan
-    predicted_error: float = np.nan
-    max_defect: float = np.nan
 
     def to_dict(self) -> dict:
         out = super().to_dict()
-        for key in (
-            "point_bound_violation",
-            "point_base_bound_violation",
-            "segment_error",
-            "growth",
-            "unstable_rate",
-            "predicted_error",
-            "max_defect",
-        ):
+        for key in ("point_bound_violation", "point_base_bound_violation"):
             out[key] = float(getattr(self, key))
-        out["segments"] = int(self.segments)
         return out
 
 
@@ -530,8 +506,10 @@ def verify_direct(
         return dyn.f(t, x, result.torque(t))
 
     grid = np.union1d(np.linspace(0.0, result.final_time, grid_points), result.t)
-    replay = _replay(rhs, breaks, problem.x0.copy(), DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL, grid)
-    if not isinstance(replay, _Replay):
+    replay = replay_from(
+        rhs, breaks, problem.x0.copy(), DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL, grid
+    )
+    if not isinstance(replay, Replay):
         t_k, why = replay
         message = f"forward integration failed at t = {t_k:.4g} s: {why}"
         return DirectVerification(
@@ -539,9 +517,16 @@ def verify_direct(
             point_bound_violation=np.inf,
             point_base_bound_violation=np.inf,
         )
-    tols = (DIRECT_REPLAY_RTOL, DIRECT_REPLAY_ATOL)
-    growth = replay_growth(result, rhs, lambda t, x, u: dyn.jacobians(t, x, u)[0], breaks, *tols)
-    seg_error = segment_error(rhs, result, breaks, growth.starts, replay.final_state, *tols)
+    seg = segmented_replay(
+        result,
+        rhs,
+        lambda t: dyn.jacobians(t, result.state(t), result.torque(t))[0],
+        breaks,
+        replay.final_state,
+        DIRECT_REPLAY_RTOL,
+        DIRECT_REPLAY_ATOL,
+    )
+    seg_error = seg.segment_error
     u = result.torque(grid)
     own = result.state(grid)
     own_v = own[m:]
@@ -563,12 +548,8 @@ def verify_direct(
         and point_viol <= BOUND_TOLERANCE
         and point_base <= BOUND_TOLERANCE
     )
-    n_seg = growth.starts.size
     msg = (
-        f"replay error {seg_error:.2e} (≤ {final_tolerance:g}) over {n_seg} segment"
-        f"{'s' if n_seg > 1 else ''} of growth ≤ {SEGMENT_GROWTH:g} (from x₀ to t_f: "
-        f"{final_error:.2e}, predicted {growth.predicted_error:.2e}, growth "
-        f"{growth.growth:.3g}); bound violation at the "
+        seg.describe(final_tolerance, final_error) + "; bound violation at the "
         f"collocation points {point_viol:.2e} (arm), {point_base:.2e} (base) "
         f"(≤ {BOUND_TOLERANCE:g}); between them {viol:.2e} on the solution, {sim_viol:.2e} "
         f"on the simulated motion, {base_viol:.2e} for the base drive" + _limits_note(limits)
@@ -585,10 +566,5 @@ def verify_direct(
         limits,
         point_bound_violation=point_viol,
         point_base_bound_violation=point_base,
-        segment_error=seg_error,
-        segments=n_seg,
-        growth=growth.growth,
-        unstable_rate=growth.unstable_rate,
-        predicted_error=growth.predicted_error,
-        max_defect=growth.max_defect,
+        **seg.fields(),
     )
