@@ -231,6 +231,70 @@ def replay_growth(
     )
 
 
+def segment_replay(
+    rhs: Callable[[float, np.ndarray], np.ndarray],
+    result: Trajectory,
+    breaks: np.ndarray,
+    starts: np.ndarray,
+    final_state: np.ndarray,
+    rtol: float,
+    atol: float,
+    target: np.ndarray | None = None,
+    grid: np.ndarray | None = None,
+) -> tuple[float, np.ndarray | None]:
+    """The replays restarted at ``breaks[starts]``: largest end error, states on ``grid``.
+
+    Each segment runs, interval by interval (DOP853), from the solution's state at its
+    first node to its last node, and is compared with the solution's state there; the
+    last one with ``target`` (default: the solution's x(t_f)).  With one segment this is
+    the error of ``final_state``, the end of the replay from x₀, against ``target``, and
+    nothing is integrated.
+
+    Returns
+    -------
+    error : float [rad, rad/s, m, m/s]
+        The largest end error of a segment (inf when an integration failed).
+    states : (2m, G) array or None
+        The segmented replay's states on ``grid`` (each point from the segment holding
+        it; dense output); None with one segment or without ``grid``.
+    """
+    target = result.state(breaks[-1]) if target is None else np.asarray(target)
+    if starts.size == 1:
+        return float(np.max(np.abs(final_state - target))), None
+    ends = np.append(starts[1:], breaks.size - 1)
+    dense = grid is not None
+    pieces = []
+    worst = 0.0
+    for a, b in zip(starts, ends, strict=True):
+        x = result.state(breaks[a])
+        for k in range(a, b):
+            sol = solve_ivp(
+                rhs,
+                (breaks[k], breaks[k + 1]),
+                x,
+                method="DOP853",
+                rtol=rtol,
+                atol=atol,
+                dense_output=dense,
+            )
+            if not sol.success:
+                return np.inf, None
+            pieces.append(sol.sol)
+            x = sol.y[:, -1]
+        end = target if b == breaks.size - 1 else result.state(breaks[b])
+        worst = max(worst, float(np.max(np.abs(x - end))))
+    if not dense:
+        return worst, None
+    # the interval holding each grid point, as in replay_from (a segment's last node
+    # belongs to the next segment)
+    k = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, breaks.size - 2)
+    xs = np.empty((final_state.size, grid.size))
+    for i in np.unique(k):
+        sel = k == i
+        xs[:, sel] = pieces[i](grid[sel])
+    return worst, xs
+
+
 def segment_error(
     rhs: Callable[[float, np.ndarray], np.ndarray],
     result: Trajectory,
@@ -241,30 +305,9 @@ def segment_error(
     atol: float,
     target: np.ndarray | None = None,
 ) -> float:
-    """The largest end error of the replays restarted at ``breaks[starts]`` [rad, rad/s].
-
-    Each segment runs, interval by interval (DOP853), from the solution's state at its
-    first node to its last node, and is compared with the solution's state there; the
-    last one with ``target`` (default: the solution's x(t_f)).  With one segment this is
-    the error of ``final_state``, the end of the replay from x₀, against ``target``.
-    """
-    target = result.state(breaks[-1]) if target is None else np.asarray(target)
-    if starts.size == 1:
-        return float(np.max(np.abs(final_state - target)))
-    ends = np.append(starts[1:], breaks.size - 1)
-    worst = 0.0
-    for a, b in zip(starts, ends, strict=True):
-        x = result.state(breaks[a])
-        for k in range(a, b):
-            sol = solve_ivp(
-                rhs, (breaks[k], breaks[k + 1]), x, method="DOP853", rtol=rtol, atol=atol
-            )
-            if not sol.success:
-                return np.inf
-            x = sol.y[:, -1]
-        end = target if b == breaks.size - 1 else result.state(breaks[b])
-        worst = max(worst, float(np.max(np.abs(x - end))))
-    return worst
+    """The largest end error of the replays restarted at ``breaks[starts]`` [rad, rad/s]
+    (:func:`segment_replay` without states)."""
+    return segment_replay(rhs, result, breaks, starts, final_state, rtol, atol, target)[0]
 
 
 @dataclass
@@ -278,10 +321,17 @@ class SegmentedReplay:
     segment_error : float [rad, rad/s, m, m/s]
         The largest end error of the segments: the plain replay's final error when there
         is one segment.
+    max_growth : float [1]
+        The largest growth of a segment the replay was cut for.
+    states : (2m, G) array or None
+        The segmented replay's states on the grid asked for (None: one segment, whose
+        states are the replay from x₀'s, or no grid asked for).
     """
 
     growth: ReplayGrowth
     segment_error: float
+    max_growth: float = SEGMENT_GROWTH
+    states: np.ndarray | None = None
 
     @property
     def segments(self) -> int:
@@ -307,7 +357,7 @@ class SegmentedReplay:
         predicted = "" if np.isnan(g.predicted_error) else f", predicted {g.predicted_error:.2e}"
         return (
             f"replay error {self.segment_error:.2e} (≤ {tolerance:g}) over {n} segment"
-            f"{'s' if n > 1 else ''} of growth ≤ {SEGMENT_GROWTH:g} (from x₀ to t_f: "
+            f"{'s' if n > 1 else ''} of growth ≤ {self.max_growth:g} (from x₀ to t_f: "
             f"{final_error:.2e}{predicted}, growth {g.growth:.3g})"
         )
 
@@ -323,17 +373,23 @@ def segmented_replay(
     *,
     target: np.ndarray | None = None,
     defects: bool = True,
+    max_growth: float = SEGMENT_GROWTH,
+    grid: np.ndarray | None = None,
 ) -> SegmentedReplay:
     """The segmented replay of a solution whose replay from x₀ ended at ``final_state``.
 
     The one implementation of the criterion for both methods: :func:`replay_growth`
-    places the segments, :func:`segment_error` replays them (with one segment it is the
+    places the segments, :func:`segment_replay` replays them (with one segment it is the
     replay from x₀ already done, ``final_state`` against ``target``, so nothing more is
-    integrated).  Arguments as there.
+    integrated) and gives their states on ``grid`` when asked.  Arguments as there.
     """
-    growth = replay_growth(result, rhs, linearisation, breaks, rtol, atol, defects=defects)
-    error = segment_error(rhs, result, breaks, growth.starts, final_state, rtol, atol, target)
-    return SegmentedReplay(growth, error)
+    growth = replay_growth(
+        result, rhs, linearisation, breaks, rtol, atol, max_growth, defects=defects
+    )
+    error, states = segment_replay(
+        rhs, result, breaks, growth.starts, final_state, rtol, atol, target, grid
+    )
+    return SegmentedReplay(growth, error, max_growth, states)
 
 
 __all__ = [
@@ -345,5 +401,6 @@ __all__ = [
     "replay_from",
     "replay_growth",
     "segment_error",
+    "segment_replay",
     "segmented_replay",
 ]

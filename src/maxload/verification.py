@@ -382,7 +382,10 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         VERIFY_ATOL,
         target=problem.xf,
         defects=False,
+        grid=nodes,
     )
+    if seg.states is not None:  # the simulated motion checked: the segmented replay's
+        replay = Replay(replay.final_state, seg.states)
     own = result.raw.sol(nodes)
     own_v = own[m : 2 * m]
     got = _measure(task, problem, replay, nodes, u_nodes, own_v)
