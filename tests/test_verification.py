@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 
 import maxload
+from maxload import verification
 from maxload.base_motion.paths import _cubic_at, quintic
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.indirect.pmp import build_problem
+from maxload.replay import SEGMENT_GROWTH, segmented_replay
 from maxload.task import with_base_constraint
 from maxload.verification import (
     FINAL_ERROR_TOLERANCE,
@@ -37,6 +41,46 @@ def test_case1_10kg_passes_verification(case1) -> None:
     assert v.bound_violation <= 1e-6
     np.testing.assert_allclose(v.final_state, case1.xf, atol=FINAL_ERROR_TOLERANCE)
     assert v.to_dict()["passed"] is True
+
+
+#: verify's final error for Case 1 at 10 kg before TPBVP solutions were judged by the
+#: segmented replay (computed on the package as it was then) [rad, rad/s].
+CASE1_10KG_FINAL_ERROR = 1.0146929623144896e-05
+
+
+def test_case1_verification_is_the_plain_replay(case1) -> None:
+    """Case 1's growth is below SEGMENT_GROWTH: one segment, the replay from x₀, and the
+    verification's numbers are those before the segmented criterion, bit for bit."""
+    v = verify(solve_tpbvp(case1, 10.0), case1)
+    assert 1.0 < v.growth < SEGMENT_GROWTH
+    assert v.segments == 1
+    assert v.segment_error == v.final_error
+    assert v.final_error == pytest.approx(CASE1_10KG_FINAL_ERROR, rel=1e-12, abs=0.0)
+    assert v.unstable_rate > 0.0  # Case 1 is unstable too, only its growth is small
+    d = v.to_dict()
+    assert d["segments"] == 1 and d["segment_error"] == d["final_error"]
+    assert set(d) >= {"growth", "unstable_rate", "predicted_error", "max_defect"}
+
+
+@pytest.mark.parametrize("max_growth", [1.2, 2.0])
+def test_segments_restart_from_the_solution(case1, monkeypatch, max_growth) -> None:
+    """Cut into segments of small growth, Case 1's solution still passes (every segment
+    ends closer than the replay from x₀, which is reported unchanged), and a solution
+    replayed at the wrong payload still fails on every cut."""
+    cut = functools.partial(segmented_replay, max_growth=max_growth)
+    monkeypatch.setattr(verification, "segmented_replay", cut)
+    r = solve_tpbvp(case1, 10.0)
+    v = verify(r, case1)
+    assert v.segments > 2
+    assert v.final_error == pytest.approx(CASE1_10KG_FINAL_ERROR, rel=1e-12, abs=0.0)
+    assert v.segment_error < v.final_error
+    assert v.passed, v.message
+    assert f"{v.segments} segments of growth ≤ {max_growth:g}" in v.message
+    r.payload = 14.0
+    w = verify(r, case1)
+    assert w.segments > 2
+    assert not w.passed
+    assert w.segment_error > 10 * FINAL_ERROR_TOLERANCE  # measured 0.12 and 0.56
 
 
 def test_verification_detects_a_wrong_solution(case1) -> None:
@@ -231,6 +275,20 @@ def test_verify_matches_textbook_simulation(solved) -> None:
     v = verify(r, task)
     np.testing.assert_allclose(v.final_state, xT, rtol=0, atol=1e-9)
     assert abs(v.final_error - np.max(np.abs(xT - xf))) <= 1e-9
+
+
+def test_paper_cases_replay_in_one_segment(solved) -> None:
+    """Cases 1 (20 kg) and 2 (10 kg): growth below SEGMENT_GROWTH, so the criterion is
+    the replay from x₀ and the simulated motion checked is that replay's."""
+    task, r = solved
+    v = verify(r, task)
+    assert v.growth < SEGMENT_GROWTH
+    assert v.segments == 1
+    assert v.segment_error == v.final_error
+    sim_ok = v.simulated_bound_violation <= 1e-4
+    assert v.passed == (
+        v.final_error <= FINAL_ERROR_TOLERANCE and v.bound_violation <= 1e-6 and sim_ok
+    )
 
 
 def test_solution_control_matches_the_dynamics_evaluation(solved) -> None:
