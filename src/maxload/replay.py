@@ -37,7 +37,7 @@ motion fails there.  (1) is reported beside it (``predicted_error``) for the com
 A TPBVP solution (:func:`~maxload.verification.verify`) is judged the same way, its
 segments placed on solve_bvp's mesh: its defects are those of solve_bvp's collocation
 (the interpolant's residual, below the solver's tolerance) and grow alike (the UR5 on its
-track at 15–26 kg: growth 2e5–4e9, plain replay errors 1e-2–1e-1).  There the defects are
+track at 14–22 kg: growth 5e5–2e6, replay from x₀ 5e-3–5e-2 away, segments ≤ 4e-5).  There the defects are
 not measured (one integration per mesh node; ``predicted_error`` is NaN) unless asked.
 """
 

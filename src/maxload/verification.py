@@ -87,7 +87,8 @@ class Verification:
         Largest relative violation max(u − U⁺(v), U⁻(v) − u, 0) / K₁ on the fine grid, with
         v the solution's own velocity [1].
     simulated_bound_violation : float
-        The same with v the simulated velocity [1].
+        The same with v the simulated velocity (of the segmented replay where it has
+        more than one segment) [1].
     base_bound_violation : float
         The same for the base drive when the task gives its bounds (else 0).
     grid_points : int
@@ -344,6 +345,18 @@ def _failed(m: int, grid_points: int, message: str) -> tuple:
 def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verification:
     """Integrate the dynamics open loop with the solution's control and check it.
 
+    The torque of Eq. 32 on the solution's interpolant drives the reduced dynamics from
+    x₀ (``final_error``, ``final_state``).  ``passed`` applies the criterion of
+    :func:`verify_direct` (:func:`maxload.replay.segmented_replay`): on an open-loop
+    unstable arm the replay restarts from the solution's state at solve_bvp's mesh nodes
+    wherever the linearised growth since the last restart would exceed
+    :data:`~maxload.replay.SEGMENT_GROWTH`, every segment must end within
+    :data:`FINAL_ERROR_TOLERANCE` (``segment_error``, ``segments``, ``growth``), and the
+    bounds along the simulated motion are checked on the segmented replay.  With growth
+    below that over the whole motion (the paper's cases) this is the replay from x₀,
+    bit for bit; the UR5 on its track (growth 5e5–2e6 at 14–22 kg) is not (the replay
+    from x₀ ends 5e-3–5e-2 away, its segments within 4e-5).  ``docs/direct-replay.md``.
+
     Parameters
     ----------
     result
@@ -353,6 +366,11 @@ def verify(result: TPBVPResult, task: Task, grid_points: int = 2001) -> Verifica
         bounds); the result's payload and final time are applied to it by value.
     grid_points
         Points of the fine time grid for the bound check.
+
+    Returns
+    -------
+    Verification
+        ``predicted_error`` and ``max_defect`` are NaN: the defects are not measured.
     """
     tf = result.final_time
     problem = build_problem(task, result.payload, final_time=tf)
