@@ -37,8 +37,9 @@ motion fails there.  (1) is reported beside it (``predicted_error``) for the com
 A TPBVP solution (:func:`~maxload.verification.verify`) is judged the same way, its
 segments placed on solve_bvp's mesh: its defects are those of solve_bvp's collocation
 (the interpolant's residual, below the solver's tolerance) and grow alike (the UR5 on its
-track at 14–22 kg: growth 5e5–2e6, replay from x₀ 5e-3–5e-2 away, segments ≤ 4e-5).  There the defects are
-not measured (one integration per mesh node; ``predicted_error`` is NaN) unless asked.
+track at 14–22 kg: growth 5e5–2e6, replay from x₀ 5e-3–5e-2 away, segments ≤ 4e-5).
+:func:`~maxload.verification.verify` does not measure the defects (one more integration
+per mesh node; ``predicted_error`` and ``max_defect`` are NaN there).
 """
 
 from __future__ import annotations
