@@ -80,18 +80,22 @@ def strong_robust(strong: maxload.Task) -> maxload.PayloadResult:
 
 
 # ------------------------------------------------------------- the strong arm
-def test_plain_rule_stops_early_and_robust_search_reaches_the_direct_limit(
+def test_plain_rule_stops_at_an_unproven_failure_and_robust_search_reaches_the_direct_limit(
     strong_plain: maxload.PayloadResult, strong_robust: maxload.PayloadResult
 ) -> None:
+    # Since the replay is judged in segments of bounded growth (this arm's growth over t_f
+    # is 455-1415), the plain rule no longer stops at 21.75 kg on replay failures of correct
+    # solutions; it still stops at the first failure, which proves nothing.
     direct = strong_robust.direct_payload
     assert direct is not None and direct > 25.0
-    assert strong_plain.success and strong_plain.payload < 0.9 * direct
+    assert strong_plain.success and strong_plain.payload <= direct
     # the plain search stopped at a failure that proves nothing: a solver or replay failure
     top = [p for p in strong_plain.history if p.value == strong_plain.bracket[1]]
     assert top and top[-1].outcome in (NOT_CONVERGED, VERIFICATION_FAILED)
+    assert not any(p.proof for p in strong_plain.history)
     assert strong_robust.success
     assert strong_robust.payload >= (1.0 - CERTIFY_GAP) * direct
-    assert strong_robust.payload > strong_plain.payload + 3.0
+    assert strong_robust.payload >= strong_plain.payload - E_STRONG
     lo, hi = strong_robust.bracket
     assert lo == strong_robust.payload and 0 < hi - lo < 2 * E_STRONG + 1e-9
     assert strong_robust.bracket_proved  # the upper end exceeds the direct limit
