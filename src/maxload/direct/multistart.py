@@ -24,13 +24,11 @@ mesh, with every solve on :attr:`~maxload.direct.solve.DirectResult.multistart`
 (:class:`~maxload.direct.optima.MultistartRecord`).  What it is: the best of k
 local optima of the direct NLP, not a bound on the true maximum.
 
-The coarse mesh only ranks the basins.  Measured on ``puma-track`` (32 via
-starts): at 25 nodes the best coarse basin (20.2 kg) refined to 20.17 kg on 100
-nodes, while at 15 and 20 nodes the best coarse basins (22.5 and 20.2 kg) refined
-to the straight line's 18.76 kg; hence 25 nodes and the few best refined.  With
-k = 32 (seeds 0 to 5) every run found the 20.17 kg basin (1 to 5 of the 30 via
-starts reached it) for 9 to 14 s of processor time in all, against 0.66 s for
-the k = 1 solve (``benchmarks/bench_multistart.py``).
+The coarse mesh only ranks the basins: too coarse a mesh ranks them wrongly (its
+best basin refines back to the straight line's optimum), hence 25 nodes and the few
+best refined.  The measurements behind that choice, and the hit rate of the via
+starts over seeds, are in BENCHMARKS.md ("Multistart direct limit",
+``benchmarks/bench_multistart.py``).
 
 Parallel: with an ``executor`` (any :class:`concurrent.futures.Executor`) every
 solve is a job; a job carries the task's document (as
