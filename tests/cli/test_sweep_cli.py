@@ -41,6 +41,7 @@ def one_error_line(capsys, code: int, argv: list[str], needle: str) -> str:
         (["sweep", TASK, "--final-times", "1", "--dask", "--scheduler", "tcp://x:1"], "--dask"),
         (["sweep", TASK, "--grid", "cost.R=[[1e-4], [0.0]]"], "sweep point cost.R = [0.0]"),
         (["sweep", TASK, "--grid", "actuators.scale=[-1]"], "positive finite scale"),
+        (["sweep", TASK, "--final-times", "1", "--no-worker-timeout", "0"], "> 0 [s]"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, argv, needle):

@@ -123,8 +123,9 @@ def test_without_a_rebuild_the_lost_points_are_error_rows(killer, tmp_path):
 
 @pytest.mark.skipif(
     os.environ.get("MAXLOAD_SLOW_TESTS") != "1",
-    reason="known hang: when Dask's nanny does not restart the killed worker the sweep "
-    "waits for a worker forever (seen in one full run of the suite); set MAXLOAD_SLOW_TESTS=1",
+    reason="slow (two worker restarts: 20-110 s) and at the mercy of Dask's nanny restarting a "
+    "SIGKILLed worker, which it once did not in a loaded full run; test_no_worker.py covers a "
+    "cluster left without workers. Set MAXLOAD_SLOW_TESTS=1",
 )
 @pytest.mark.timeout(240)
 def test_dask_killed_worker_costs_only_its_point(killer, tmp_path):

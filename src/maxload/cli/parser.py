@@ -57,6 +57,11 @@ def _nonneg_float(text: str) -> float:
     return _number(text, "kg", positive=False)
 
 
+def _seconds(text: str) -> float:
+    """A duration > 0 [s]."""
+    return _number(text, "s", positive=True)
+
+
 def _final_time(text: str) -> float:
     """A final time [s] inside the task files' range (:data:`maxload.task.FINAL_TIME_RANGE`)."""
     x = _number(text, "s", positive=True)
@@ -361,6 +366,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheduler",
         metavar="tcp://HOST:PORT",
         help="run the points on a running Dask cluster (dask scheduler / dask worker)",
+    )
+    p.add_argument(
+        "--no-worker-timeout",
+        type=_seconds,
+        default=None,
+        metavar="S",
+        help="on Dask: give up the unfinished points after the cluster has had no worker for "
+        "S seconds (default 120)",
     )
     p.add_argument("--out", type=_path, metavar="DIR")
     p.add_argument(

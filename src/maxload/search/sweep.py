@@ -48,6 +48,10 @@ log = logging.getLogger(__name__)
 ATTEMPTS = 2
 #: Exceptions (by class name: Dask is optional) that say a point's worker died.
 KILLED = ("KilledWorker",)
+#: How long the driver waits for a point before it asks whether any worker is left [s].
+POLL = 2.0
+#: How long an executor may have no worker at all before its points are given up [s].
+NO_WORKER_TIMEOUT = 120.0
 
 #: Whether this process is solving a point now, and whether it was told to stop
 #: (see :func:`worker_initializer`).
@@ -195,6 +199,8 @@ def sweep(
     on_row: Callable[[SweepRow], None] | None = None,
     rebuild: Callable[[], Executor] | None = None,
     run: Callable[[SweepPoint, PointStore | None], SweepRow] = run_point,
+    workers_alive: Callable[[], int | None] | None = None,
+    no_worker_timeout: float = NO_WORKER_TIMEOUT,
 ) -> list[SweepRow]:
     """Run every point; return the rows in the order they finished.
 
@@ -215,6 +221,15 @@ def sweep(
         points lost with it are rows with an ``error``.
     run
         The work unit (:func:`run_point`; tests substitute one).
+    workers_alive
+        How many workers the executor has now (None: it cannot tell), asked
+        every :data:`POLL` seconds while points run; a Dask cluster whose
+        workers all died and were not replaced would otherwise keep its
+        points pending for ever.  None: never asked.
+    no_worker_timeout
+        How long the executor may have no worker at all [s] before every point
+        not finished is given up as an error row (``NoWorker: ...``, rerun by a
+        resumed sweep) and the sweep returns.
 
     Notes
     -----
@@ -251,6 +266,7 @@ def sweep(
     starts = [0] * len(points)
     window = _width(executor) or max(1, len(points))
     inflight: dict[Future, int] = {}
+    workerless_since: float | None = None
 
     def submit(i: int) -> None:
         starts[i] += 1
@@ -264,7 +280,27 @@ def sweep(
             else:
                 while queue and len(inflight) < window:
                     submit(queue.popleft())
-            done, _ = wait_futures(list(inflight), return_when=FIRST_COMPLETED)
+            timeout = None if workers_alive is None else POLL
+            done, _ = wait_futures(list(inflight), timeout=timeout, return_when=FIRST_COMPLETED)
+            if not done:  # only with a workers_alive probe: is anybody still working?
+                if workers_alive() != 0:
+                    workerless_since = None
+                    continue
+                now = time.monotonic()
+                if workerless_since is None:
+                    workerless_since = now
+                    log.warning("the executor has no worker; waiting up to %g s", no_worker_timeout)
+                if now - workerless_since < no_worker_timeout:
+                    continue
+                why = f"NoWorker: the executor had no worker for {no_worker_timeout:g} s"
+                log.error("%s; %d point(s) given up", why, len(inflight) + len(alone) + len(queue))
+                for fut in inflight:
+                    fut.cancel()
+                for i in [*inflight.values(), *alone, *queue]:
+                    arrived(lost_row(points[i], why, starts[i]))
+                inflight.clear()
+                return rows
+            workerless_since = None
             broken: list[int] = []
             for fut in done:
                 i = inflight.pop(fut)
@@ -315,6 +351,7 @@ def sweep(
 __all__ = [
     "ATTEMPTS",
     "MIN_TIME_DIRECTORY",
+    "NO_WORKER_TIMEOUT",
     "POINT_DIRECTORY",
     "WHAT",
     "PointStore",

@@ -13,8 +13,9 @@ from maxload.results.names import COMPLETE, INTERRUPTED, RUNNING
 from maxload.search.grid import check_grid, digest, expand_grid
 from maxload.search.payload import BRACKETINGS
 from maxload.search.points import WHAT, SweepRow, points_of_grid
+from maxload.search.sweep import NO_WORKER_TIMEOUT
 from maxload.search.sweep import sweep as run_points
-from maxload.study.executors import ProcessPool, as_executor
+from maxload.study.executors import ProcessPool, as_executor, workers_alive
 from maxload.study.files import POINTS_DIRECTORY, PointDirectories, SweepFiles
 from maxload.study.result import SweepInterrupted, SweepResult, ordered
 from maxload.task import Task, load_task
@@ -65,6 +66,7 @@ def sweep(
     figures: bool = True,
     on_row: Callable[[SweepRow], None] | None = None,
     command: Sequence[str] | None = None,
+    no_worker_timeout: float = NO_WORKER_TIMEOUT,
 ) -> SweepResult:
     """A design study: the maximum payload (and the minimum time) at every point of a grid.
 
@@ -114,6 +116,11 @@ def sweep(
         Called in this process with each row as it arrives.
     command
         The command line recorded in ``summary.json``.
+    no_worker_timeout : [s]
+        On a Dask cluster: how long it may have no worker at all (every worker
+        died and none was restarted, or none ever joined) before the points not
+        finished become error rows ``NoWorker: ...`` and the sweep returns
+        (``resume`` reruns them).
 
     Returns
     -------
@@ -143,6 +150,12 @@ def sweep(
         raise InvalidValueError("workers", workers, "a whole number of processes >= 1")
     if workers is not None and executor is not None:
         raise InvalidValueError("workers", workers, "None when an executor is given")
+    if (
+        isinstance(no_worker_timeout, bool)
+        or not isinstance(no_worker_timeout, (int, float))
+        or not no_worker_timeout > 0
+    ):
+        raise InvalidValueError("no_worker_timeout", no_worker_timeout, "a time > 0 [s]")
     axes = check_grid(grid)
     grid_points = expand_grid(task, final_times, axes)
     parameters = list(grid_points[0].parameters) if grid_points else []
@@ -209,6 +222,8 @@ def sweep(
             store=store,
             on_row=arrived,
             rebuild=None if pool is None else pool.rebuild,
+            workers_alive=workers_alive(ex),
+            no_worker_timeout=float(no_worker_timeout),
         )
     except KeyboardInterrupt:
         status = INTERRUPTED

@@ -18,7 +18,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
@@ -111,6 +111,31 @@ def as_executor(obj: Any) -> Any:
     )
 
 
+def workers_alive(executor: Any) -> Callable[[], int | None] | None:
+    """A probe of how many workers ``executor`` has now, or None when it cannot tell.
+
+    Only a Dask executor (``client.get_executor()``) can: a process pool whose
+    worker dies breaks and says so, a Dask cluster whose workers all died and were
+    not restarted keeps its tasks pending.  The probe asks the scheduler (a few
+    milliseconds); a scheduler that does not answer counts as unknown, not as no
+    worker.
+    """
+    client = getattr(executor, "_client", None)
+    if client is None or not callable(getattr(client, "scheduler_info", None)):
+        return None
+
+    def count() -> int | None:
+        try:
+            info = client.scheduler_info(n_workers=-1)
+        except Exception:  # a lost connection: the futures themselves will say so
+            log.debug("the Dask scheduler did not answer", exc_info=True)
+            return None
+        workers = info.get("workers") if isinstance(info, dict) else None
+        return None if workers is None else len(workers)
+
+    return count
+
+
 @contextlib.contextmanager
 def dask_local_cluster(workers: int, feature: str = "--dask") -> Iterator[Any]:
     """A Dask ``LocalCluster`` of ``workers`` one-thread processes and its Client.
@@ -178,4 +203,5 @@ __all__ = [
     "is_dask_client",
     "process_pool",
     "require_distributed",
+    "workers_alive",
 ]

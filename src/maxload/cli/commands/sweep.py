@@ -126,6 +126,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     count = len(points)
     workers = args.workers or min(count, os.cpu_count() or 1)
     workers = max(1, min(workers, count)) if not args.dask else max(1, workers)
+    timeout = (
+        {} if args.no_worker_timeout is None else {"no_worker_timeout": args.no_worker_timeout}
+    )
     with _executor(args, workers) as (where, words):
         note(f"maximum payload of {task.name} at {count} point{'s' if count > 1 else ''} {words}")
 
@@ -155,6 +158,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 on_row=arrived,
                 command=command_line(args),
                 **where,
+                **timeout,
             )
         except SweepInterrupted as exc:
             result = exc.result
