@@ -10,6 +10,11 @@ are listed below the table (payload, outcome, time, first attempt).
 Usage::
 
     python benchmarks/bench_certified.py [--tasks ur5-track-gravity ...] [--out FILE]
+                                         [--save DIR]
+
+``--save DIR`` also writes each search's result directory, ``DIR/TASK`` (what
+``maxload solve TASK --out DIR/TASK`` writes: ``maxload plot``, ``html`` and
+``verify`` read it; ``examples/gallery.py --results DIR`` draws from it).
 
 Not part of the test suite; the machine's load moves the times, the ratio less so.
 """
@@ -39,8 +44,8 @@ DEFAULT_TASKS = (
 )
 
 
-def bench(name: str) -> tuple[str, list[str]]:
-    """The table row of one task and the lines listing its probes."""
+def bench(name: str, save: Path | None = None) -> tuple[str, list[str]]:
+    """The table row of one task and the lines listing its probes (``save``: result dirs)."""
     task = maxload.load_task(name)
     t0 = time.perf_counter()
     d = max_payload_direct(task, DEFAULT_NODES)
@@ -49,6 +54,16 @@ def bench(name: str) -> tuple[str, list[str]]:
     res = maxload.max_payload(task)
     t_search = time.perf_counter() - t0
     verified = res.solution is not None and maxload.verify(res.solution, task).passed
+    if save is not None:
+        from maxload.results import write_result
+
+        write_result(
+            save / name,
+            res,
+            task,
+            timings={"total": t_search},
+            command=["python", "benchmarks/bench_certified.py", "--tasks", name],
+        )
     direct = res.direct_payload if res.direct_payload is not None else d.payload
     gap = (direct - res.payload) / direct if res.success else float("nan")
     cert = getattr(res, "certified", None)
@@ -74,6 +89,7 @@ def main(argv: list[str] | None = None) -> str:
     ap.add_argument("--tasks", nargs="+", default=list(DEFAULT_TASKS))
     ap.add_argument("--out", type=Path, help="also write the table to this file")
     ap.add_argument("--log", action="store_true", help="log the search (INFO)")
+    ap.add_argument("--save", type=Path, help="write each search's result directory DIR/TASK")
     args = ap.parse_args(argv)
     if args.log:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
@@ -91,7 +107,7 @@ def main(argv: list[str] | None = None) -> str:
     ]
     details: list[str] = ["", "Probes:", ""]
     for name in args.tasks:
-        row, probes = bench(name)
+        row, probes = bench(name, args.save)
         lines.append(row)
         details += probes
         print(row, flush=True)

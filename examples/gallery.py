@@ -1,13 +1,18 @@
 """The real-robot gallery: a figure and a playback page for each real-robot task.
 
 For each task (default: ``ur5-track-gravity``, ``panda-planar-gravity``,
-``tiago-planar-gravity``) this runs ``maxload solve TASK --method direct`` into a
-result directory under ``--work``: the direct method's maximum payload (one
-collocation NLP, IPOPT) and its open-loop replay.  The indirect search is not
-used: on these robots it takes tens of minutes per task and does not yet reach
-the direct limit (see the README), so every answer here is the NLP's alone —
-not confirmed by the TPBVP, hence not certified.  Then, from the saved result
-(what ``maxload plot`` and ``maxload html`` read back):
+``tiago-planar-gravity``) the gallery draws from one result directory:
+
+* with ``--results DIR``: ``DIR/TASK``, a saved default search (what
+  ``maxload solve TASK --out DIR/TASK`` or ``benchmarks/bench_certified.py --save
+  DIR`` writes: the indirect method's certified maximum payload, its TPBVP
+  solution replayed open loop, and the direct limit it was certified against);
+* without it: ``maxload solve TASK --method direct`` is run into a result
+  directory under ``--work``: the direct method's maximum payload (one
+  collocation NLP, IPOPT) and its open-loop replay, in a minute or so per robot,
+  but the NLP's answer alone, not confirmed by the TPBVP, hence not certified.
+
+Then, from the saved result (what ``maxload plot`` and ``maxload html`` read back):
 
 * ``OUT/TASK-path.png`` and ``OUT/TASK-torques.png``: the path of the base and
   the tool with the robot drawn at five instants, and each arm torque between
@@ -20,8 +25,8 @@ not confirmed by the TPBVP, hence not certified.  Then, from the saved result
 
 Usage::
 
-    python examples/gallery.py [--tasks TASK ...] [--nodes N] [--out docs/gallery]
-                               [--work out/gallery] [--no-html]
+    python examples/gallery.py [--tasks TASK ...] [--results DIR] [--nodes N]
+                               [--out docs/gallery] [--work out/gallery] [--no-html]
 
 Headless.  ``--tasks single-link --nodes 20`` runs in seconds (the smoke test).
 """
@@ -102,7 +107,15 @@ def caption(result: Path, files: list[Path], seconds: float) -> str:
     rec = saved.record
     ver = rec.verification
     lines = [f"### `{saved.task_name}`", ""]
-    if rec.payload is None:
+    search = rec.search
+    if search is not None:  # a saved search: the indirect method's answer
+        lines.append(
+            f"- default search (indirect method, {len(rec.probes)} probes, "
+            f"{rec.timings.total or seconds:.0f} s wall): "
+            + (f"m_p = {rec.payload:.2f} kg" if rec.success else f"no payload ({rec.message})")
+            + f" in t_f = {rec.final_time:g} s"
+        )
+    elif rec.payload is None:
         lines.append(f"- direct method ({rec.nodes} nodes): no payload ({rec.message})")
     else:
         lines.append(
@@ -121,17 +134,37 @@ def caption(result: Path, files: list[Path], seconds: float) -> str:
             lines.append(f"- joint limits left (worst excursion per joint): {worst}")
         elif "joint_limits" in ver.extra:
             lines.append("- joint limits: respected along the motion")
-    lines.append(
-        "- certificate: none (the NLP's answer alone; no TPBVP confirms it, so it is not certified)"
-    )
+    lines.append(certificate(rec))
     sizes = ", ".join(f"`{f.name}` {f.stat().st_size / 1e3:.0f} kB" for f in files)
     lines += [f"- files: {sizes}", ""]
     return "\n".join(lines)
 
 
+def certificate(rec) -> str:
+    """The caption's line on the certificate of a saved result."""
+    search = rec.search
+    if search is None:
+        return (
+            "- certificate: none (the NLP's answer alone; no TPBVP confirms it, "
+            "so it is not certified)"
+        )
+    if search.direct_payload is None:
+        return "- certificate: none (no direct limit to compare with)"
+    claim = search.direct_claim or "the direct NLP's limit"
+    verdict = "certified" if search.certified else "not certified"
+    gap = "" if search.gap_relative is None else f", gap {100 * search.gap_relative:+.1f} %"
+    return f"- certificate: {verdict} against {search.direct_payload:.2f} kg ({claim}{gap})"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+", default=list(DEFAULT_TASKS), metavar="TASK")
+    parser.add_argument(
+        "--results",
+        type=Path,
+        metavar="DIR",
+        help="draw from the saved searches DIR/TASK instead of running the direct method",
+    )
     parser.add_argument("--nodes", type=int, default=DEFAULT_NODES)
     parser.add_argument("--out", type=Path, default=Path("docs/gallery"))
     parser.add_argument("--work", type=Path, default=Path("out/gallery"))
@@ -143,7 +176,12 @@ def main(argv: list[str] | None = None) -> int:
     parts = ["# Gallery captions (written by examples/gallery.py)", ""]
     for task in args.tasks:
         t0 = time.perf_counter()
-        result = solve(task, args.nodes, args.work)
+        if args.results is not None:
+            result = args.results / task
+            if not (result / "summary.json").is_file():
+                raise SystemExit(f"{result}: no saved result (summary.json) for {task}")
+        else:
+            result = solve(task, args.nodes, args.work)
         seconds = time.perf_counter() - t0
         files = figures(result, args.out)
         if args.html:

@@ -75,3 +75,34 @@ def test_gallery_on_one_cheap_task(tmp_path: Path) -> None:
     assert "### `single-link`" in captions and "m_p = 1.2" in captions
     assert "not certified" in captions and "open-loop replay:" in captions
     assert (work / "single-link" / "robot.urdf").is_file()
+
+
+def test_gallery_from_a_saved_search(tmp_path: Path) -> None:
+    """``--results DIR`` draws a saved default search and captions its certificate."""
+    from maxload.cli.main import main as maxload_main
+
+    results, out = tmp_path / "results", tmp_path / "gallery"
+    assert (
+        maxload_main(["solve", "single-link", "--out", str(results / "single-link"), "--no-plot"])
+        == 0
+    )
+    run_example(
+        "gallery.py",
+        *("--tasks", "single-link", "--results", str(results), "--out", str(out), "--no-html"),
+    )
+    captions = (out / "captions.md").read_text(encoding="utf-8")
+    assert "default search (indirect method" in captions and "m_p = 1.2" in captions
+    assert "- certificate: certified against 1.2" in captions
+    assert "open-loop replay: passed" in captions
+    assert not (out / "single-link.html").exists()
+    missing = tmp_path / "empty"
+    missing.mkdir()
+    argv = ["--tasks", "single-link", "--results", str(missing), "--out", str(out), "--no-html"]
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "gallery.py"), *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode != 0 and "no saved result (summary.json) for single-link" in proc.stderr
