@@ -15,7 +15,12 @@ checked for a proof of infeasibility (:mod:`maxload.search.proofs`) and, unless
 proved, retried (:data:`RETRY_STRATEGIES`, :mod:`maxload.search.probe`).
 Retries are spent where a failure could end the search: on the first probe, on
 probes less than 2e above the best payload (the last jumps), on the
-confirmation of the bracket's upper end, and in the resumed search. A failure
+confirmation of the bracket's upper end (at most 2e above the best), and in
+the resumed search.  A stale failure tried again from a new best more than 2e
+below it gets only the direct guess: when it fails again the loop bisects
+between the two, and the payload is confirmed later from a closer best (on the
+real arms a step the retries did not bridge in minutes is bridged by two
+warm-started steps half its size: BENCHMARKS.md).  A failure
 farther up is tried once more from the direct guess
 (:func:`~maxload.search.probe.direct_guess`) and otherwise halves the jump, as
 in Fig. 1; when it ends up bounding the bracket it is confirmed from the best
@@ -203,10 +208,14 @@ class _Prober:
             return self._proof_probe(mp), None, None
         if b.best is not None and b.solution is None:
             self.recompute_best()  # after a replay
+        gap = math.inf if b.best is None else mp - b.best
         near = (
-            b.best is None
-            or mp - b.best < NEAR_JUMPS * b.accuracy - GRID_TOLERANCE
-            or confirm
+            gap < NEAR_JUMPS * b.accuracy - GRID_TOLERANCE
+            # a confirmation at most 2e above the best is the last word on the bracket's
+            # upper end (Fig. 1 leaves brackets up to 2e wide); one farther up is a stale
+            # failure tried from a new best, and when it fails again the loop bisects
+            # between the two, whose probes warm-start closer to it
+            or (confirm and gap <= NEAR_JUMPS * b.accuracy + GRID_TOLERANCE)
             or resumed
         )
         if scout:  # a verification failure refined, nothing else (evaluate_probe's single)
