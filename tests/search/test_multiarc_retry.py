@@ -22,8 +22,18 @@ from maxload.indirect.bvp import solve_tpbvp
 from maxload.results.checkpoint import read_best_mesh, write_best_mesh
 from maxload.search import probe as probe_module
 from maxload.search.outcomes import FEASIBLE, NOT_CONVERGED, VERIFICATION_FAILED
-from maxload.search.probe import MULTI_ARC, RETRY_STRATEGIES, check_solution, evaluate_probe
+from maxload.search.probe import (
+    MULTI_ARC,
+    PAYLOAD_STEPS,
+    RETRY_STRATEGIES,
+    check_solution,
+    evaluate_probe,
+)
 from maxload.search.resume import solution_from_mesh
+
+#: The retries without the payload steps that come before the multi-arc one
+#: (tests/search/test_payload_steps.py): the multi-arc retry's place among the rest.
+RETRIES = tuple(r for r in RETRY_STRATEGIES if r != PAYLOAD_STEPS)
 
 
 def _result(success: bool, payload: float = 1.0):
@@ -77,8 +87,8 @@ def _task(base_constraint: str = "post-check", base: bool = False):
 
 def test_multi_arc_comes_right_after_a_failed_warm_start_from_the_best(fake) -> None:
     best = _result(True, 0.9)
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, best, retries=RETRY_STRATEGIES)
-    assert RETRY_STRATEGIES[0] == MULTI_ARC
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, best, retries=RETRIES)
+    assert RETRY_STRATEGIES[:2] == (PAYLOAD_STEPS, MULTI_ARC)
     assert p.feasible
     assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC]
     assert fake.calls == [("single", "warm start"), ("multi", best)]
@@ -87,7 +97,7 @@ def test_multi_arc_comes_right_after_a_failed_warm_start_from_the_best(fake) -> 
 
 def test_no_multi_arc_when_the_warm_start_succeeds(fake) -> None:
     fake.single_ok = {"warm start"}
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRY_STRATEGIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRIES)
     assert p.feasible and fake.calls == [("single", "warm start")]
 
 
@@ -99,7 +109,7 @@ def test_no_multi_arc_in_the_plain_rule(fake) -> None:
 def test_a_failed_multi_arc_goes_on_to_the_single_arc_retries(fake) -> None:
     fake.multi_ok = False
     fake.single_ok = {"smoothed saturation"}
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRY_STRATEGIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRIES)
     assert p.feasible
     assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "smoothed saturation"]
 
@@ -115,7 +125,7 @@ def test_an_unverified_multi_arc_solution_is_refined_next(fake, monkeypatch) -> 
         return r
 
     monkeypatch.setattr(probe_module, "solve_multiarc", unverified)
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRY_STRATEGIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRIES)
     assert p.feasible
     assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "fine mesh"]
 
@@ -185,7 +195,7 @@ def test_multi_arc_rescues_wheeled_2link_at_its_direct_limit(tmp_path) -> None:
     assert best.success
     single = solve_tpbvp(task, 23.9, guess=best, continuation=False)
     assert not single.success  # the premise: the single-arc warm start fails here
-    p, sol, ver = evaluate_probe(task, 23.9, best, retries=RETRY_STRATEGIES)
+    p, sol, ver = evaluate_probe(task, 23.9, best, retries=RETRIES)
     assert p.feasible, p.message
     assert [a["strategy"] for a in p.attempts][:2] == ["warm start", MULTI_ARC]
     assert p.attempts[1]["status"] == FEASIBLE

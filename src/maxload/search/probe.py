@@ -10,15 +10,19 @@ Retry policy
 A solver failure is not proof that a payload is infeasible.  Before a failed
 probe counts as failed, and unless it is proved infeasible
 (:func:`~maxload.search.proofs.infeasibility_proof`), it is retried with
-:data:`RETRY_STRATEGIES` (see :func:`maxload.indirect.bvp.solve_problem`): a
-multi-arc TPBVP warm-started from the best feasible solution
+:data:`RETRY_STRATEGIES` (see :func:`maxload.indirect.bvp.solve_problem`):
+warm-started payload steps from the best feasible solution (:func:`payload_steps`,
+a homotopy in m_p); a multi-arc TPBVP warm-started from the best feasible solution
 (:func:`maxload.indirect.multiarc.solve_multiarc`, see :func:`multi_arc_applies`); a
 smoothed saturation whose sharpness is raised back to the exact clip; a finer
 initial mesh with more nodes; continuation in R from 10⁴ R down; and a guess
 built from the direct solution at that payload
 (:func:`maxload.direct.warm_start.guess_from_direct`).
 
-The multi-arc retry comes right after the failed warm start: near the limit the
+The payload steps come first: the failed warm start's own guess, reached in
+smaller steps, at the price of two to four warm solves (on the real arms each of
+the other retries cost as much and failed where the steps converged).  The
+multi-arc retry comes next: near the limit the
 torques of Eq. 32 ride on their bounds (Eq. 24) almost everywhere and the
 single-arc Newton iteration meets a singular Jacobian, where the multi-arc one,
 its switching structure read off the best solution, converges in a few seconds;
@@ -67,11 +71,25 @@ BASE_BOUND_TOLERANCE = 1e-6
 DIRECT_GUESS = "direct guess"
 #: The retry by the multi-arc TPBVP from the best solution (:func:`multi_arc_applies`).
 MULTI_ARC = "multi-arc"
+#: The retry by warm-started payload steps from the best solution (:func:`payload_steps`).
+PAYLOAD_STEPS = "payload steps"
+#: :func:`payload_steps`: the first step is this fraction of the way [1] ...
+FIRST_STEP = 0.5
+#: ... a failed step is halved, down to this fraction of the way [1].
+SMALLEST_STEP = 0.25
 #: Strategies a failed warm start is retried with, in this order (see maxload.indirect.bvp;
-#: :data:`MULTI_ARC` is :func:`maxload.indirect.multiarc.solve_multiarc`).
-RETRY_STRATEGIES = (MULTI_ARC, "smoothed saturation", "fine mesh", "R continuation", DIRECT_GUESS)
+#: :data:`MULTI_ARC` is :func:`maxload.indirect.multiarc.solve_multiarc`, :data:`PAYLOAD_STEPS`
+#: :func:`payload_steps`).
+RETRY_STRATEGIES = (
+    PAYLOAD_STEPS,
+    MULTI_ARC,
+    "smoothed saturation",
+    "fine mesh",
+    "R continuation",
+    DIRECT_GUESS,
+)
 #: Every strategy ``retries`` of :func:`evaluate_probe` accepts.
-PROBE_STRATEGIES = (*STRATEGIES, MULTI_ARC)
+PROBE_STRATEGIES = (*STRATEGIES, MULTI_ARC, PAYLOAD_STEPS)
 #: The first attempts a probe can make (``first`` of :func:`evaluate_probe`).
 FIRST_ATTEMPTS = ("warm start", DIRECT_GUESS)
 #: Status of an attempt that was not solved (the direct method had no guess).
@@ -114,6 +132,67 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
             return res
         log.info("min-cost direct NLP at %.4g kg failed; the max-payload NLP's guess", payload)
     return direct.at(payload)
+
+
+def payload_steps_apply(
+    guess: TPBVPResult | None, payload: float, final_time: float | None
+) -> bool:
+    """Whether a probe's ``"payload steps"`` retry is tried: from a converged solution below.
+
+    It needs a converged TPBVP solution at a smaller payload to step from (the best
+    feasible one), at the task's t_f (``final_time`` None: the minimum-time search
+    steps in t_f, not in payload).
+    """
+    return (
+        guess is not None
+        and guess.success
+        and final_time is None
+        and guess.payload is not None
+        and float(guess.payload) < float(payload)
+    )
+
+
+def payload_steps(
+    task: Task, payload: float, guess: TPBVPResult
+) -> tuple[TPBVPResult, list[float]]:
+    """The TPBVP at ``payload`` [kg] reached from ``guess`` by warm-started payload steps.
+
+    A homotopy in the payload: from the converged solution at m_b < m_p, solve at
+    m_b + h with h = :data:`FIRST_STEP` (m_p − m_b), warm-started, and go on from
+    each converged step; a step that fails is halved and tried again from the
+    last converged one, down to :data:`SMALLEST_STEP` (m_p − m_b).  The TPBVP's
+    solution moves continuously with m_p, and Newton's method from a neighbouring
+    solution converges where the full step's guess lies outside its basin (a
+    six-joint arm near its limit: the warm start across 2.5 e fails after every
+    other retry, and two steps of 1.25 e converge, BENCHMARKS.md).  Each step is
+    one solve_bvp run (no R-continuation); the intermediate solutions only carry
+    the path and are not verified: the answer at m_p is checked as any probe's.
+
+    Returns
+    -------
+    solution, payloads
+        The last solve (converged at ``payload``, or the step that failed last) and
+        the payloads [kg] solved on the way, in order.
+    """
+    start = float(guess.payload)
+    way = float(payload) - start
+    h = FIRST_STEP * way
+    here, at = guess, start
+    tried: list[float] = []
+    last = guess
+    while True:
+        target = float(payload) if at + h >= float(payload) - 1e-12 * way else at + h
+        sol = solve_tpbvp(task, target, guess=here, continuation=False)
+        tried.append(target)
+        last = sol
+        if sol.success:
+            if target == float(payload):
+                return sol, tried
+            here, at = sol, target
+            continue
+        h /= 2.0
+        if h < SMALLEST_STEP * way * (1.0 - 1e-9):
+            return last, tried
 
 
 def multi_arc_applies(task: Task, guess: TPBVPResult | None, final_time: float | None) -> bool:
@@ -247,8 +326,11 @@ def evaluate_probe(
         strategy: str, g, once: bool = False
     ) -> tuple[TPBVPResult, Outcome, str, Verification | None, float | None]:
         ta = time.perf_counter()
+        steps: list[float] | None = None
         if strategy == MULTI_ARC:
             sol = solve_multiarc(task, payload, g)
+        elif strategy == PAYLOAD_STEPS:
+            sol, steps = payload_steps(task, payload, g)
         else:
             # Fig. 1: a warm-started probe that fails counts as a failure (no
             # R-continuation); the cold first probe uses the continuation to get started.
@@ -267,10 +349,12 @@ def evaluate_probe(
                 "status": outcome,
                 "nodes": int(sol.nodes),
                 "time": time.perf_counter() - ta,
-                "solve_bvp_calls": len(sol.attempts),
+                "solve_bvp_calls": len(sol.attempts) if steps is None else len(steps),
                 "message": msg,
             }
         )
+        if steps is not None:
+            attempts[-1]["payloads"] = steps
         return sol, outcome, msg, ver, ratio
 
     if first not in FIRST_ATTEMPTS:
@@ -295,6 +379,11 @@ def evaluate_probe(
             # a verification failure converged: refine its own solution, not the warm start
             g = sol if outcome == VERIFICATION_FAILED and sol.success else guess
             if strategy == MULTI_ARC and not multi_arc_applies(task, guess, final_time):
+                continue
+            if strategy == PAYLOAD_STEPS and (
+                outcome == VERIFICATION_FAILED
+                or not payload_steps_apply(guess, payload, final_time)
+            ):
                 continue
             if strategy == "direct guess":
                 if direct is None or final_time is not None:
