@@ -84,7 +84,8 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     """The direct solution a probe's ``"direct guess"`` starts from, or None.
 
     The min-cost direct NLP at ``payload`` (``maxload.direct.solve_min_cost``,
-    whose multipliers give costate estimates) when the package has it and the
+    whose multipliers give costate estimates; started from the best local optimum of
+    a multistarted direct limit, :attr:`DirectLimit.guess_start`) when the package has it and the
     NLP and the TPBVP are the same problem: the task does not bound the base
     drive, or bounds it inside the TPBVP (``base_constraint = "pmp"``).  Under
     the paper's post-check the NLP would bound it and the TPBVP not (on
@@ -109,7 +110,8 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     # the two are different problems and its costates are no guess for the TPBVP
     same = task.base_actuators is None or task.solver.base_constraint == "pmp"
     if solver is not None and same:
-        res = solver(task, payload)
+        # from the best local optimum's motion when the limit is the best of k > 1
+        res = solver(task, payload, warm_start=direct.guess_start)
         if getattr(res, "success", False):
             return res
         log.info("min-cost direct NLP at %.4g kg failed; the max-payload NLP's guess", payload)

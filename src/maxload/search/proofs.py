@@ -215,6 +215,19 @@ class DirectLimit:
         return self.result
 
     @property
+    def guess_start(self) -> DirectResult | None:
+        """The motion a min-cost direct guess at a probe's payload starts from, or None.
+
+        The best local optimum (:attr:`result`) when the cold solve was multistarted
+        (``starts`` > 1): its basin is the one the limit claims, and the min-cost NLP
+        started from the quintic stays in the straight line's basin (on puma-track at
+        20.125 kg, above that basin's 18.76 kg, it failed after 83 s, where started
+        from the best of 32 optima, 19.68 kg, it converged in 0.6 s).  None with one
+        start: the min-cost NLP starts from its quintic, as the straight line's optimum.
+        """
+        return self.result if self.starts_cold > 1 else None
+
+    @property
     def bound(self) -> float:
         """Payloads above this are proved infeasible [kg] (inf before a converged solve)."""
         if self.result is None:

@@ -1,0 +1,76 @@
+"""The search's direct guesses start from the best of k local optima of the direct NLP.
+
+With ``direct_starts`` = k > 1 the min-cost direct NLP a probe's ``"direct guess"`` is
+built from starts from the motion of the best local optimum (its basin is the one the
+direct limit claims); with k = 1 it starts from its quintic, as before.  Fake solvers
+here; the search on puma-track itself (tens of seconds) runs with MAXLOAD_SLOW_TESTS=1.
+"""
+
+from __future__ import annotations
+
+import os
+from types import SimpleNamespace
+
+import pytest
+
+import maxload
+import maxload.direct as direct_method
+from maxload.search.probe import direct_guess
+from maxload.search.proofs import DirectLimit
+
+SLOW = os.environ.get("MAXLOAD_SLOW_TESTS") != "1"
+
+
+@pytest.fixture(scope="module")
+def case2() -> maxload.Task:
+    return maxload.load_task("puma-track")  # base drive bounded inside the PMP (default)
+
+
+def _limit(task: maxload.Task, starts: int, best: object) -> DirectLimit:
+    """A DirectLimit whose cold solve is done and whose best optimum is ``best``."""
+    d = DirectLimit(task, starts=starts)
+    d._cold_done = True
+    d.result = best
+    return d
+
+
+@pytest.fixture
+def min_cost(monkeypatch):
+    """A fake min-cost NLP that records the warm start it was given."""
+    calls: list[tuple[float, object]] = []
+
+    def fake(task, payload, *args, warm_start=None, **kwargs):
+        calls.append((payload, warm_start))
+        return SimpleNamespace(success=True, payload=payload)
+
+    monkeypatch.setattr(direct_method, "solve_min_cost", fake)
+    return calls
+
+
+def test_the_min_cost_guess_starts_from_the_best_of_k_optima(case2, min_cost) -> None:
+    best = SimpleNamespace(payload=19.7, success=True, label="via 20")
+    d = _limit(case2, 32, best)
+    assert d.guess_start is best
+    g = direct_guess(case2, 19.625, d)
+    assert g is not None and g.payload == 19.625
+    assert min_cost == [(19.625, best)]
+
+
+def test_with_one_start_the_min_cost_guess_starts_from_its_quintic(case2, min_cost) -> None:
+    d = _limit(case2, 1, SimpleNamespace(payload=18.76, success=True))
+    assert d.guess_start is None
+    direct_guess(case2, 18.625, d)
+    assert min_cost == [(18.625, None)]
+
+
+@pytest.mark.skipif(SLOW, reason="a multistarted search on puma-track: set MAXLOAD_SLOW_TESTS=1")
+def test_the_search_reaches_the_basin_of_the_best_optimum(case2) -> None:
+    """k = 32: the first probe, just below the best optimum, is feasible from its direct guess."""
+    res = maxload.max_payload(case2, direct_starts=32)
+    k1 = maxload.max_payload_direct(case2).payload
+    assert res.direct_starts >= 32 and res.direct_payload > k1 + 0.5  # another basin
+    first = res.history[0]
+    assert first.feasible and first.attempts[0]["strategy"] == "direct guess"
+    assert first.value > k1  # above anything the straight line's basin carries
+    assert res.certified and res.payload >= 0.98 * res.direct_payload
+    assert maxload.verify(res.solution, case2).passed
