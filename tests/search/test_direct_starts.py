@@ -1,5 +1,8 @@
 """The search's direct guesses start from the best of k local optima of the direct NLP.
 
+By default k is a multistart (:data:`BASE_DRIVE_STARTS`) when the task bounds its base
+drive inside the PMP, one start otherwise (:func:`default_direct_starts`).
+
 With ``direct_starts`` = k > 1 the min-cost direct NLP a probe's ``"direct guess"`` is
 built from starts from the motion of the best local optimum (its basin is the one the
 direct limit claims); with k = 1 it starts from its quintic, as before.  Fake solvers
@@ -15,8 +18,11 @@ import pytest
 
 import maxload
 import maxload.direct as direct_method
+from maxload.errors import InvalidValueError
+from maxload.search.direct_start import BASE_DRIVE_STARTS, default_direct_starts
 from maxload.search.probe import direct_guess
 from maxload.search.proofs import DirectLimit
+from maxload.task import with_base_constraint
 
 SLOW = os.environ.get("MAXLOAD_SLOW_TESTS") != "1"
 
@@ -63,12 +69,44 @@ def test_with_one_start_the_min_cost_guess_starts_from_its_quintic(case2, min_co
     assert min_cost == [(18.625, None)]
 
 
+def test_the_default_k_is_a_multistart_only_with_the_base_drive_inside_the_pmp(case2) -> None:
+    assert BASE_DRIVE_STARTS > 1
+    assert default_direct_starts(case2) == BASE_DRIVE_STARTS
+    assert default_direct_starts(with_base_constraint(case2, "post-check")) == 1
+    assert default_direct_starts(maxload.load_task("wheeled-2link")) == 1  # no base drive
+
+
+def test_the_search_resolves_and_checks_its_k(monkeypatch) -> None:
+    """max_payload builds its DirectLimit with the default k, or the caller's; k ≥ 1."""
+    import maxload.search.payload as payload_module
+
+    seen: list[int] = []
+
+    class Stop(Exception):
+        pass
+
+    def limit(task, starts=1, **kwargs):
+        seen.append(starts)
+        raise Stop
+
+    monkeypatch.setattr(payload_module, "DirectLimit", limit)
+    task = maxload.load_task("puma-track")
+    for k in (None, 3):
+        with pytest.raises(Stop):
+            payload_module.max_payload(task, direct_starts=k)
+    with pytest.raises(Stop):
+        payload_module.max_payload(with_base_constraint(task, "post-check"))
+    assert seen == [BASE_DRIVE_STARTS, 3, 1]
+    with pytest.raises(InvalidValueError, match="direct_starts"):
+        payload_module.max_payload(task, direct_starts=0)
+
+
 @pytest.mark.skipif(SLOW, reason="a multistarted search on puma-track: set MAXLOAD_SLOW_TESTS=1")
 def test_the_search_reaches_the_basin_of_the_best_optimum(case2) -> None:
     """k = 32: the first probe, just below the best optimum, is feasible from its direct guess."""
-    res = maxload.max_payload(case2, direct_starts=32)
+    res = maxload.max_payload(case2)  # the default k with the base drive inside the PMP
     k1 = maxload.max_payload_direct(case2).payload
-    assert res.direct_starts >= 32 and res.direct_payload > k1 + 0.5  # another basin
+    assert res.direct_starts >= BASE_DRIVE_STARTS and res.direct_payload > k1 + 0.5  # another basin
     first = res.history[0]
     assert first.feasible and first.attempts[0]["strategy"] == "direct guess"
     assert first.value > k1  # above anything the straight line's basin carries

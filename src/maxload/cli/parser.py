@@ -290,11 +290,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--starts",
         type=_pos_int,
-        default=1,
+        default=None,
         metavar="K",
-        help="guesses of the direct NLP, in --method direct/both and in the certification: "
-        "its limit is the best of K local optima (default 1: one local optimum, from the "
-        "straight-line guess)",
+        help="guesses of the direct NLP, in --method direct/both and in the search (proofs, "
+        "direct guesses, certification): its limit is the best of K local optima (default 32 "
+        "when the task bounds its base drive inside the PMP, else 1: one local optimum, "
+        "from the straight-line guess)",
     )
 
     p = verb("tpbvp", "solve the TPBVP at one payload and verify it", [out_options])

@@ -3,7 +3,9 @@
 :func:`direct_bracket` is what ``bracketing="direct"`` (and ``"auto"`` in a robust,
 certified search) does before Fig. 1's loop takes over: one probe on Fig. 1's final
 grid just below the direct maximum, from the direct solution there, then down the
-grid in doubling steps until a probe is feasible.
+grid in doubling steps until a probe is feasible.  Each "direct guess" there is built from
+the best local optimum of a multistarted direct limit (:func:`default_direct_starts`,
+:attr:`maxload.search.proofs.DirectLimit.guess_start`).
 """
 
 from __future__ import annotations
@@ -16,11 +18,35 @@ from maxload.search.bracket import GRID_DECIMALS, grid_step
 
 if TYPE_CHECKING:
     from maxload.search.proofs import DirectLimit
+    from maxload.task import Task
 
 log = logging.getLogger(__name__)
 
 #: Tolerance of grid and bound comparisons [kg].
 GRID_TOLERANCE = 1e-9
+#: k of the direct multistart by default when the base drive is bounded inside the PMP [1]
+#: (:func:`default_direct_starts`; BENCHMARKS.md, "Case 2: the search in the best basin").
+BASE_DRIVE_STARTS = 32
+
+
+def default_direct_starts(task: Task) -> int:
+    """k of the search's direct multistart when the caller gives none [1].
+
+    :data:`BASE_DRIVE_STARTS` when the task bounds its base drive inside the PMP
+    (``[base_actuators]`` with ``[solver] base_constraint = "pmp"``), else 1.
+
+    With the base force a mixed control–state constraint, the direct NLP's optimum
+    keeps the arm's reaction on the base at the drive's bound, and different foldings
+    of the arm do that: different local optima (puma-track, 32 starts: 5 coarse basins,
+    the best refined 0.93 kg above the straight line's).  The TPBVP then reaches only
+    the basin its direct guess starts in, and with one start the search spends its
+    probes above that basin's limit, where each fails after solve_bvp's time or node
+    limit (the multistart costs ≈ 14 one-start direct solves, a failed probe there
+    several times more).  Without a bounded base drive (or under the paper's
+    post-check, where the TPBVP and the NLP are different problems) one start.
+    """
+    bounded = getattr(task, "base_actuators", None) is not None
+    return BASE_DRIVE_STARTS if bounded and task.solver.base_constraint == "pmp" else 1
 
 
 class Prober(Protocol):
@@ -67,8 +93,9 @@ def direct_bracket(
         return False
     trial = round(mp_min + k * h, GRID_DECIMALS)
     log.info(
-        "direct bracketing: direct maximum %.5g kg (proof bound %.5g kg), first probe %.5g kg",
+        "direct bracketing: direct maximum %.5g kg (%s; proof bound %.5g kg), first probe %.5g kg",
         direct.payload,
+        getattr(direct, "claim", "the direct NLP"),
         direct.bound,
         trial,
     )

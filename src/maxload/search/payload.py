@@ -63,7 +63,7 @@ from maxload.search.bracket import (
     grid_step,
     resolve_bracketing,
 )
-from maxload.search.direct_start import GRID_TOLERANCE, direct_bracket
+from maxload.search.direct_start import GRID_TOLERANCE, default_direct_starts, direct_bracket
 from maxload.search.min_time import min_time
 from maxload.search.outcomes import (
     BASE_OVER,
@@ -253,7 +253,7 @@ def max_payload(
     bracketing: str = "auto",
     best_mesh: Mapping[str, Any] | None = None,
     on_best: Callable[[Any], None] | None = None,
-    direct_starts: int = 1,
+    direct_starts: int | None = None,
 ) -> PayloadResult:
     """The Fig. 1 search for the maximum payload, robust to solver failures, certified.
 
@@ -310,9 +310,12 @@ def max_payload(
         Called with the new best solution after every feasible probe that
         solved (before ``callback``; the CLI's checkpoint writes its mesh).
     direct_starts
-        k of the direct method's cold multistart (proofs and certification; 1: its
-        quintic guess alone).  The result records k (:attr:`PayloadResult.direct_starts`,
-        cold and warm starts) and the spread of the local optima.
+        k of the direct method's cold multistart (proofs, direct guesses from the best
+        optimum, certification; 1: its quintic guess alone).  None (default):
+        :func:`~maxload.search.direct_start.default_direct_starts`, 32 when the task
+        bounds its base drive inside the PMP, else 1.  The result records k
+        (:attr:`PayloadResult.direct_starts`, cold and warm starts) and the spread of
+        the local optima.
 
     Returns
     -------
@@ -332,7 +335,8 @@ def max_payload(
         raise InvalidValueError("bracketing", bracketing, '"fig1" with robust=False')
     strategies = tuple(retries) if robust else ()
     rule = "robust" if robust else "plain"
-    k = check_starts(direct_starts, 1, "direct_starts")
+    k = default_direct_starts(task) if direct_starts is None else direct_starts
+    k = check_starts(k, 1, "direct_starts")
     direct = DirectLimit(task, starts=k) if (robust or certify) else None
     t0 = time.perf_counter()
     listener = callback

@@ -88,7 +88,7 @@ def rule_args(args: argparse.Namespace) -> list[str]:
     """The ``--bracketing``, ``--starts``, ``--plain`` and ``--no-certify`` options of a search."""
     bracketing = getattr(args, "bracketing", "auto")
     out = [] if bracketing == "auto" else ["--bracketing", bracketing]
-    if getattr(args, "starts", 1) != 1:
+    if getattr(args, "starts", None) is not None:
         out += ["--starts", str(args.starts)]
     if getattr(args, "plain", False):
         return [*out, "--plain"]
@@ -188,7 +188,7 @@ def run_search(
             robust=not args.plain,
             certify=args.certify and not args.plain,
             bracketing=args.bracketing,
-            direct_starts=getattr(args, "starts", 1),
+            direct_starts=getattr(args, "starts", None),  # None: default_direct_starts
         )
     except KeyboardInterrupt:
         progress.close()
@@ -218,9 +218,11 @@ def run_direct(args: argparse.Namespace, task: Task) -> DirectRun:
     """Solve the maximum-payload NLP and replay it; progress on stderr."""
     from maxload.direct.nlp import max_payload_direct
     from maxload.replay import SEGMENT_GROWTH
+    from maxload.search.direct_start import default_direct_starts
     from maxload.verification import verify_direct
 
-    k = getattr(args, "starts", 1)
+    k = getattr(args, "starts", None)
+    k = default_direct_starts(task) if k is None else k
     starts = f", {k} starts" if k > 1 else ""
     note(
         f"direct method on {task.name}: {args.scheme} collocation, {args.nodes} nodes"
