@@ -198,6 +198,18 @@ def robust_section() -> list[str]:
     ]
 
 
+def case2_pmp_section(out: Path) -> list[str]:
+    """Case 2 with the base drive inside the PMP (``examples/case2_pmp.py``), its figures
+    in ``docs/gallery``."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from case2_pmp import run, section
+
+    figures = Path(__file__).resolve().parents[1] / "docs" / "gallery"
+    return section(run(figures), root=out.resolve().parent)
+
+
 def case_rows(name: str, task, run: dict) -> list[str]:
     res = run["result"]
     paper, paper_time = PAPER.get(name, ("—", "—"))
@@ -273,6 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         ]
         lines += direct_section(runs)
         lines += robust_section()
+        lines += case2_pmp_section(Path(args.out))
         c1 = runs["wheeled-2link"]["result"]
         p2 = runs["puma-track"]["result"]
         p5 = runs["puma-track-w005"]["result"]

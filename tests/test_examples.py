@@ -75,3 +75,14 @@ def test_gallery_on_one_cheap_task(tmp_path: Path) -> None:
     assert "### `single-link`" in captions and "m_p = 1.2" in captions
     assert "not certified" in captions and "open-loop replay:" in captions
     assert (work / "single-link" / "robot.urdf").is_file()
+
+
+def test_case2_section_replaces_only_itself() -> None:
+    sys.path.insert(0, str(ROOT / "examples"))
+    from case2_pmp import HEADING, replace_section
+
+    old = f"# R\n\n## A\n\na\n\n{HEADING}\n\nold\n\n## B\n\nb\n"
+    new = replace_section(old, [HEADING, "", "new", ""])
+    assert new == f"# R\n\n## A\n\na\n\n{HEADING}\n\nnew\n\n## B\n\nb\n"
+    # appended when the report has no such section yet
+    assert replace_section("# R\n", [HEADING, "", "x"]) == f"# R\n\n{HEADING}\n\nx\n"
