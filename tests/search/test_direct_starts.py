@@ -112,3 +112,66 @@ def test_the_search_reaches_the_basin_of_the_best_optimum(case2) -> None:
     assert first.value > k1  # above anything the straight line's basin carries
     assert res.certified and res.payload >= 0.98 * res.direct_payload
     assert maxload.verify(res.solution, case2).passed
+
+
+# ------------------------------------------------------------------ the retry budget
+def test_the_retry_budget_follows_the_slowest_feasible_probe() -> None:
+    from maxload.search.probe import RETRY_BUDGET_FACTOR, RETRY_BUDGET_MIN, retry_budget
+
+    assert retry_budget([]) is None  # nothing converged yet: every retry runs
+    assert retry_budget([1.0, 2.0]) == RETRY_BUDGET_MIN  # never below one solve_bvp limit
+    assert retry_budget([5.0, 7.8, 4.9]) == pytest.approx(RETRY_BUDGET_FACTOR * 7.8)
+
+
+def test_a_probe_over_its_budget_starts_no_further_retry(monkeypatch) -> None:
+    """The retries run while the probe is within its budget, then stop: not converged."""
+    from maxload.search import probe as probe_module
+    from maxload.search.outcomes import NOT_CONVERGED
+
+    clock = [0.0]
+    calls: list[str] = []
+
+    def single(task, payload, guess=None, *, final_time=None, continuation=True, strategy=""):
+        calls.append(strategy)
+        clock[0] += 30.0  # every solve takes 30 s
+        return SimpleNamespace(
+            success=False, payload=payload, message="fake", final_error=0.0, cost=1.0,
+            nodes=10, iterations=1, attempts=[{}],
+        )  # fmt: skip
+
+    monkeypatch.setattr(probe_module, "solve_tpbvp", single)
+    monkeypatch.setattr(probe_module, "infeasibility_proof", lambda *a, **k: "")
+    monkeypatch.setattr(probe_module.time, "perf_counter", lambda: clock[0])
+    task = SimpleNamespace(base_actuators=None, solver=SimpleNamespace(base_constraint="pmp"))
+    retries = ("smoothed saturation", "fine mesh", "R continuation")
+    guess = SimpleNamespace(success=True, payload=0.9, final_time=1.0)
+    p, _sol, _ver = probe_module.evaluate_probe(task, 1.0, guess, retries=retries, budget=50.0)
+    # 30 s (warm start) ≤ 50 s: one retry; 60 s > 50 s: no more
+    assert calls == ["warm start", "smoothed saturation"]
+    assert p.outcome == NOT_CONVERGED and "budget 50" in p.message
+    clock[0] = 0.0
+    calls.clear()
+    p, _sol, _ver = probe_module.evaluate_probe(task, 1.0, guess, retries=retries)
+    assert calls == ["warm start", *retries]  # no budget: every retry
+
+
+def test_the_search_gives_each_probe_the_budget_of_its_feasible_probes(monkeypatch) -> None:
+    import maxload.search.payload as payload_module
+    from maxload.search.bracket import Fig1Bracket
+    from maxload.search.outcomes import FEASIBLE, Probe
+    from maxload.search.probe import RETRY_BUDGET_FACTOR
+
+    budgets: list[float | None] = []
+
+    def fake(task, mp, guess, *, budget=None, **kwargs):
+        budgets.append(budget)
+        p = Probe(value=mp, feasible=True, outcome=FEASIBLE, final_error=0.0, nodes=1,
+                  iterations=1, time=12.0 if mp == 3.0 else 7.0)  # fmt: skip
+        return p, SimpleNamespace(success=True, payload=mp), None
+
+    monkeypatch.setattr(payload_module, "evaluate_probe", fake)
+    bracket = Fig1Bracket(2.0, 1.0, 0.1)
+    prober = payload_module._Prober(None, bracket, None, ("fine mesh",), True, None)
+    for mp in (2.0, 3.0, 3.5):
+        prober.at(mp)
+    assert budgets == [None, RETRY_BUDGET_FACTOR * 7.0, RETRY_BUDGET_FACTOR * 12.0]

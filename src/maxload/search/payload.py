@@ -85,6 +85,7 @@ from maxload.search.probe import (
     RETRY_STRATEGIES,
     check_solution,
     evaluate_probe,
+    retry_budget,
 )
 from maxload.search.proofs import (
     DIRECT_NODES,
@@ -225,6 +226,7 @@ class _Prober:
             prove=self.robust,
             first=first,
             single=scout,
+            budget=retry_budget([q.time for q in b.history if q.feasible]),
         )
         log.info("probe m_p = %.4g kg: %s (%.2f s)", mp, p.outcome, p.time)
         return p, sol, ver

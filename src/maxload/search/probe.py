@@ -78,6 +78,11 @@ FIRST_ATTEMPTS = ("warm start", DIRECT_GUESS)
 SKIPPED = "skipped"
 #: Name of the min-cost direct solver in :mod:`maxload.direct`, used when it exists.
 MIN_COST_SOLVER = "solve_min_cost"
+#: A probe's retries stop once it has taken this many times the slowest feasible probe of
+#: the search so far (:func:`retry_budget`) [1] ...
+RETRY_BUDGET_FACTOR = 10.0
+#: ... but never before this long [s] (one solve_bvp call's time limit).
+RETRY_BUDGET_MIN = 60.0
 
 
 def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
@@ -158,6 +163,28 @@ def check_solution(
     return FEASIBLE, ver.message, ver, ratio
 
 
+def retry_budget(feasible_times: Sequence[float]) -> float | None:
+    """The wall time after which a probe's retries stop [s], or None (no budget yet).
+
+    :data:`RETRY_BUDGET_FACTOR` times the slowest feasible probe so far, at least
+    :data:`RETRY_BUDGET_MIN`; None before any probe was feasible.  A converged probe
+    near the limit shows what a solve there costs; a failure that has taken ten times
+    that is spending it on solve_bvp's node and time limits (puma-track with one
+    direct start, the base drive inside the PMP: feasible probes 5–8 s, each failure
+    above them 200–480 s over its four retries, none of which converged).  A probe
+    stopped by its budget is not converged (unproven), as after its last retry.
+
+    Parameters
+    ----------
+    feasible_times : sequence of float [s]
+        Wall times of the search's feasible probes.
+    """
+    times = [float(x) for x in feasible_times if x > 0]
+    if not times:
+        return None
+    return max(RETRY_BUDGET_MIN, RETRY_BUDGET_FACTOR * max(times))
+
+
 def retry_order(
     retries: Sequence[str], outcome: Outcome, *, direct_first: bool, direct_tried: bool
 ) -> list[str]:
@@ -191,6 +218,7 @@ def evaluate_probe(
     prove: bool | None = None,
     first: str = "warm start",
     single: bool = False,
+    budget: float | None = None,
 ) -> tuple[Probe, TPBVPResult, Verification | None]:
     """Solve, verify and check the base drive at one payload (the feasibility test).
 
@@ -230,6 +258,9 @@ def evaluate_probe(
         (a converged solution refined: on wheeled-3link-strong the way down's
         verification failures at 29.875, 29.625 and 29.125 kg sent the search 1.75 kg
         below the limit, where one refinement each, 1–2 s, would have passed).
+    budget : float or None [s]
+        No retry starts once the probe has taken this long (:func:`retry_budget`; the
+        message says so); None: every retry runs.
 
     Returns
     -------
@@ -293,6 +324,17 @@ def evaluate_probe(
         if single and outcome != VERIFICATION_FAILED:
             order = []
         while order:
+            spent = time.perf_counter() - t0
+            if budget is not None and spent > budget:
+                log.info(
+                    "probe m_p = %.4g kg: %.1f s over its budget of %.3g s; not retried with %s",
+                    payload,
+                    spent,
+                    budget,
+                    ", ".join(order),
+                )
+                msg += f"; retries stopped after {spent:.3g} s (budget {budget:.3g} s)"
+                break
             strategy = order.pop(0)
             # a verification failure converged: refine its own solution, not the warm start
             g = sol if outcome == VERIFICATION_FAILED and sol.success else guess
