@@ -4,15 +4,18 @@ Usage::
 
     python benchmarks/bench_base_constraint.py [--out /tmp/base_constraint.json]
         [--figure /tmp/base_force.png] [--direct 18.76] [--tasks puma-track puma-track-w005]
+        [--starts K]
 
 For each task and each rule (``[solver] base_constraint = "pmp"`` and
 ``"post-check"``) the default search (``maxload.max_payload``: robust, certified) runs
 once; the script prints the payload, the bracket, the probes, the wall time and the
 gaps, checks whether the two W₂ variants agree within 2 % with "pmp", and compares
 each payload with a direct limit (``--direct``, default the search's own direct
-limit).  It also draws the base-force figure (``show.plots.base_force_figure``) of the
-"pmp" solution of the first task and saves it as a PNG.  Timing belongs here, never
-in pass/fail tests.
+limit), and gives the ratio of each search's time to one straight-line direct solve
+in the same run.  ``--starts`` sets the search's direct multistart k (default the
+package's, :func:`maxload.search.direct_start.default_direct_starts`).  It also draws
+the base-force figure (``show.plots.base_force_figure``) of the "pmp" solution of the
+first task and saves it as a PNG.  Timing belongs here, never in pass/fail tests.
 """
 
 from __future__ import annotations
@@ -36,10 +39,13 @@ def with_rule(task, rule: str):
     return with_base_constraint(task, rule)
 
 
-def run(name: str, rule: str) -> tuple[dict, object]:
+def run(name: str, rule: str, starts: int | None = None) -> tuple[dict, object]:
     task = with_rule(maxload.load_task(name), rule)
     t0 = time.perf_counter()
-    res = maxload.max_payload(task)
+    maxload.max_payload_direct(task)  # one straight-line solve: the unit of the ratio
+    t_one = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = maxload.max_payload(task, direct_starts=starts)
     wall = time.perf_counter() - t0
     sol = res.solution
     ratio = None if sol is None else base_bound_ratio(task, sol)
@@ -52,7 +58,10 @@ def run(name: str, rule: str) -> tuple[dict, object]:
         "feasible_probes": sum(1 for p in res.history if p.feasible),
         "outcomes": sorted({str(p.outcome) for p in res.history}),
         "time": wall,
+        "one_direct_time": t_one,
+        "ratio_to_one_direct": wall / t_one,
         "direct_payload": res.direct_payload,
+        "direct_starts": res.direct_starts,
         "certified": res.certified,
         "gap_cause": res.gap_cause,
         "base_bound_ratio": ratio,
@@ -69,18 +78,21 @@ def main() -> None:
     ap.add_argument("--out", default="/tmp/base_constraint.json")
     ap.add_argument("--figure", default="/tmp/base_force.png")
     ap.add_argument("--direct", type=float, default=None, help="direct limit to compare [kg]")
+    ap.add_argument("--starts", type=int, default=None, help="direct multistart k")
     ap.add_argument("--verbose", action="store_true")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING)
     rows, keep = [], {}
     for name in args.tasks:
         for rule in RULES:
-            row, pair = run(name, rule)
+            row, pair = run(name, rule, args.starts)
             rows.append(row)
             keep[name, rule] = pair
             print(
                 f"{name:18s} {rule:10s} {row['payload']:8.4f} kg  bracket {row['bracket']}  "
-                f"probes {row['probes']:3d}  {row['time']:7.1f} s  direct {row['direct_payload']}  "
+                f"probes {row['probes']:3d}  {row['time']:7.1f} s "
+                f"(×{row['ratio_to_one_direct']:.0f} one direct solve)  direct "
+                f"{row['direct_payload']} (k = {row['direct_starts']})  "
                 f"base ratio {row['base_bound_ratio']}",
                 flush=True,
             )
