@@ -137,8 +137,13 @@ def test_bad_input_is_a_clear_error(case2: maxload.Task) -> None:
         ms.multistart_direct(case2, 2, NODES, refine=0)
     # a task changed in code cannot travel to workers as its document
     changed = dataclasses.replace(case2, x0=case2.x0 + 0.1)
-    with ProcessPoolExecutor(1) as pool, pytest.raises(InvalidValueError, match="task"):
-        ms.multistart_direct(changed, 2, NODES, executor=pool)
+    # ... nor one whose NLP lost its joint limits in code (the workers would impose them)
+    unlimited = dataclasses.replace(case2.direct, velocity_limits=False)
+    free = dataclasses.replace(case2, direct=unlimited)
+    with ProcessPoolExecutor(1) as pool:
+        for task in (changed, free):
+            with pytest.raises(InvalidValueError, match="task"):
+                ms.multistart_direct(task, 2, NODES, executor=pool)
 
 
 def test_a_certified_search_records_k_and_the_claim() -> None:
@@ -163,6 +168,12 @@ def test_the_claim_wording() -> None:
 def test_case2_multistart_finds_the_folding_basin(case2: maxload.Task) -> None:
     one = max_payload_direct(case2)
     res = max_payload_direct(case2, starts=32)
-    # measured 20.17 kg against the straight line's 18.76 kg: the arm folds on the way
-    assert res.success and res.payload >= 20.0 > one.payload
+    # with the URDF's speed limits (the default) measured 19.68 kg against the straight
+    # line's 18.76 kg: the arm folds on the way
+    assert res.success and res.payload > one.payload + 0.5
     assert np.degrees(res.q[1].max()) > 90.0
+    # without them (the paper's problem; the TPBVP imposes none) 20.17 kg
+    unlimited = dataclasses.replace(case2.direct, position_limits=False, velocity_limits=False)
+    free = max_payload_direct(dataclasses.replace(case2, direct=unlimited), starts=32)
+    assert free.success and free.payload >= 20.0 > one.payload
+    assert np.degrees(free.q[1].max()) > 90.0

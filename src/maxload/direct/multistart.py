@@ -228,6 +228,8 @@ def _same_problem(a: Task, b: Task) -> bool:
         return False
     if (a.base_actuators is None) != (b.base_actuators is None):
         return False
+    if a.direct != b.direct:  # the NLP's joint limits (the [direct] table)
+        return False
     arrays = [
         (a.x0, b.x0),
         (a.xf, b.xf),
