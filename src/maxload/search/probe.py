@@ -170,9 +170,10 @@ def retry_budget(feasible_times: Sequence[float]) -> float | None:
     :data:`RETRY_BUDGET_MIN`; None before any probe was feasible.  A converged probe
     near the limit shows what a solve there costs; a failure that has taken ten times
     that is spending it on solve_bvp's node and time limits (puma-track with one
-    direct start, the base drive inside the PMP: feasible probes 5–8 s, each failure
-    above them 200–480 s over its four retries, none of which converged).  A probe
-    stopped by its budget is not converged (unproven), as after its last retry.
+    direct start, the base drive inside the PMP: feasible probes 3–8 s, its four
+    failures 53–204 s each over four retries, none of which converged; with the budget
+    the same probes and bracket in half the time, BENCHMARKS.md).  A probe stopped by
+    its budget is not converged (unproven), as after its last retry.
 
     Parameters
     ----------
