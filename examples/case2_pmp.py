@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import io
 import time
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 import maxload
 from maxload.direct import max_payload_direct
@@ -87,11 +89,18 @@ def run(figures: Path | None) -> dict:
                 if fig is not None:
                     figures.mkdir(parents=True, exist_ok=True)
                     path = figures / f"{name}-pmp-base-force.png"
-                    fig.savefig(path, dpi=110)
+                    buffer = io.BytesIO()  # as examples/gallery.py: 90 dpi, a small palette
+                    fig.savefig(buffer, format="png", dpi=90)
+                    image = Image.open(buffer).convert("RGB")
+                    image.quantize(colors=128).save(path, format="png", optimize=True)
                     row["figure"] = path
         out["tasks"][name] = row
     task = maxload.load_task(TASKS[0])
     k = default_direct_starts(task)
+    # the search's own direct limit may be a warm re-solve of the best optimum (no record)
+    t0 = time.perf_counter()
+    best = max_payload_direct(task, starts=k)
+    out["multistart"] = {"result": best, "wall": time.perf_counter() - t0}
     t0 = time.perf_counter()
     free = max_payload_direct(_unlimited(task), starts=k)
     out["unlimited"] = {"result": free, "wall": time.perf_counter() - t0, "k": k}
@@ -124,7 +133,7 @@ def section(data: dict, root: Path | None = None) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row in rows.items():
-        w2 = float(row["task"].cost.W2[0])
+        w2 = float(np.diag(row["task"].W2)[0])
         for rule, key in (("post-check (paper)", "paper"), ("pmp (default)", "pmp")):
             res, wall = row[key]["result"], row[key]["wall"]
             lo, hi = res.bracket
@@ -156,20 +165,21 @@ def section(data: dict, root: Path | None = None) -> list[str]:
     ]
     first = rows[TASKS[0]]
     res = first["pmp"]["result"]
-    ms = res.direct.multistart if res.direct is not None else None
+    multi = data["multistart"]["result"]
+    ms = multi.multistart
     if ms is not None:
         basins = ", ".join(f"{b:.4g}" for b in ms.basins("coarse"))
         lines += [
             f"**The multistart direct limit.** On `{TASKS[0]}` the best of {ms.starts} starts "
-            f"(seed {ms.seed}) is {res.direct_payload:.4f} kg from the start {ms.best!r}, "
-            f"against {first['one'].payload:.4f} kg from the straight line alone; the "
-            f"screening on {ms.coarse_nodes} nodes found the basins {basins} kg. "
-            f"Multistart {ms.time:.1f} s here, against {first['t_one']:.2f} s for one solve.",
+            f"(seed {ms.seed}, in this process) is {multi.payload:.4f} kg from the start "
+            f"{ms.best!r}, against {first['one'].payload:.4f} kg from the straight line "
+            f"alone; the screening on {ms.coarse_nodes} nodes found the basins {basins} kg. "
+            f"Multistart {ms.time:.1f} s, against {first['t_one']:.2f} s for one solve.",
             "",
         ]
     fold = ""
-    if res.direct is not None and res.direct.multistart is not None:
-        q = np.degrees(res.direct.q)
+    if ms is not None:
+        q = np.degrees(multi.q)
         q0, qf = np.degrees(first["task"].x0[:3]), np.degrees(first["task"].xf[:3])
         fold = (
             f" (the best one takes joint 2 to {q[1].max():.0f}° between boundary values of "
