@@ -106,3 +106,14 @@ def test_gallery_from_a_saved_search(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode != 0 and "no saved result (summary.json) for single-link" in proc.stderr
+
+
+def test_case2_section_replaces_only_itself() -> None:
+    sys.path.insert(0, str(ROOT / "examples"))
+    from case2_pmp import HEADING, replace_section
+
+    old = f"# R\n\n## A\n\na\n\n{HEADING}\n\nold\n\n## B\n\nb\n"
+    new = replace_section(old, [HEADING, "", "new", ""])
+    assert new == f"# R\n\n## A\n\na\n\n{HEADING}\n\nnew\n\n## B\n\nb\n"
+    # appended when the report has no such section yet
+    assert replace_section("# R\n", [HEADING, "", "x"]) == f"# R\n\n{HEADING}\n\nx\n"
