@@ -110,7 +110,10 @@ def test_the_search_reaches_the_basin_of_the_best_optimum(case2) -> None:
     first = res.history[0]
     assert first.feasible and first.attempts[0]["strategy"] == "direct guess"
     assert first.value > k1  # above anything the straight line's basin carries
-    assert res.certified and res.payload >= 0.98 * res.direct_payload
+    assert res.payload >= 0.98 * res.direct_payload
+    # the TPBVP knows no joint speed limits, the NLP keeps them: when the answer leaves
+    # one, the two methods answer different problems and the search says so
+    assert res.certified or res.gap_cause == "joint limits"
     assert maxload.verify(res.solution, case2).passed
 
 

@@ -97,8 +97,10 @@ from maxload.search.proofs import (
     DIRECT_PROOF_MARGIN,
     DirectLimit,
     base_bound_ratio,
+    describe_limits_left,
     diagnose,
     infeasibility_proof,
+    limits_only_the_nlp_keeps,
     static_proof,
     static_shortfalls,
 )
@@ -411,6 +413,8 @@ def max_payload(
         msg = f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg" + (
             ", upper end proved infeasible)" if bracket.bracket_proved else ")"
         )
+        if bracket.bracket_proved and cert.get("gap_cause") == "joint limits":
+            msg = msg[:-1] + " within the joint limits the direct NLP keeps)"
         if f - best > e + GRID_TOLERANCE:
             msg += (
                 f"; wider than the accuracy {e:g} kg: Fig. 1 stops when its jump falls "
@@ -477,6 +481,20 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
         "gap": gap,
         "gap_relative": rel,
     }
+    left = limits_only_the_nlp_keeps(bracket.verification, direct.result)
+    if rel <= CERTIFY_GAP and left:
+        out.update(
+            certified=False,
+            gap_cause="joint limits",
+            gap_message=(
+                f"not certified: within {100 * CERTIFY_GAP:g} % ({100 * rel:+.2f} %) of "
+                f"{direct.claim}, {direct.payload:.4g} kg, but that NLP keeps the URDF's joint "
+                f"limits and this TPBVP answer leaves them ({describe_limits_left(left)}): "
+                'the two answer different problems ([limits] indirect = "penalty" brings '
+                "the TPBVP's closer)"
+            ),
+        )
+        return out
     if rel <= CERTIFY_GAP:
         gained = (
             f" (the resumed search gained {payload - indirect:.3g} kg)"

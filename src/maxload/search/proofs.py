@@ -394,3 +394,37 @@ def diagnose(
             "TPBVP " + ("did not converge" if failure is None else failure)
         )
     return Diagnosis(static_ok, shortfalls + empty, msg)
+
+
+def limits_only_the_nlp_keeps(verification, direct_result) -> list:
+    """The joint limits a TPBVP answer leaves that the direct NLP kept as path constraints.
+
+    The direct NLP bounds the arm's positions and speeds by the URDF's limits
+    (:mod:`maxload.direct.limits`); the TPBVP of §4.1 knows only the torque
+    bounds (Eq. 24) and checks the limits afterwards (``[limits] indirect =
+    "check"``).  When its answer leaves a limit the NLP kept, the two methods
+    answer different problems: the direct limit is no certificate of the TPBVP's
+    payload, and a proof from the NLP holds only within those limits.
+
+    Parameters
+    ----------
+    verification
+        The answer's :class:`~maxload.verification.Verification` (``joint_limits``:
+        the worst excursion per joint and quantity).
+    direct_result
+        The direct NLP's result (``joint_limits["bounded"]``: quantity -> joints).
+
+    Returns
+    -------
+    list of LimitViolation
+        Empty when the answer keeps every limit the NLP bounds.
+    """
+    left = getattr(verification, "joint_limits", None) or []
+    bounded = (getattr(direct_result, "joint_limits", None) or {}).get("bounded") or {}
+    return [v for v in left if v.joint in (bounded.get(v.quantity) or ())]
+
+
+def describe_limits_left(left) -> str:
+    """``elbow_joint velocity by 0.398, ...``: the excursions, worst first [rad, rad/s, m, m/s]."""
+    worst = sorted(left, key=lambda v: -abs(v.amount))
+    return ", ".join(f"{v.joint} {v.quantity} by {abs(v.amount):.3g}" for v in worst)
