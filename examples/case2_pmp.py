@@ -33,7 +33,7 @@ import maxload
 from maxload.direct import max_payload_direct
 from maxload.search.direct_start import default_direct_starts
 from maxload.search.proofs import base_bound_ratio
-from maxload.task import with_base_constraint
+from maxload.task import task_from_dict, with_base_constraint
 
 HEADING = "## Case 2 with the base drive inside the PMP"
 TASKS = ("puma-track", "puma-track-w005")
@@ -67,6 +67,13 @@ def _unlimited(task):
     return dataclasses.replace(task, direct=off)
 
 
+def _penalty(task):
+    """The task with its joint limits a penalty of the TPBVP (``[limits] indirect``)."""
+    doc = dict(task.document)
+    doc["limits"] = {**dict(doc.get("limits") or {}), "indirect": "penalty"}
+    return task_from_dict(doc)
+
+
 def run(figures: Path | None) -> dict:
     """Every figure of the section (solves everything; minutes on puma-track)."""
     out: dict = {"tasks": {}}
@@ -96,6 +103,7 @@ def run(figures: Path | None) -> dict:
                     row["figure"] = path
         out["tasks"][name] = row
     task = maxload.load_task(TASKS[0])
+    out["penalty"] = _search(_penalty(task))
     k = default_direct_starts(task)
     # the search's own direct limit may be a warm re-solve of the best optimum (no record)
     t0 = time.perf_counter()
@@ -150,6 +158,20 @@ def section(data: dict, root: Path | None = None) -> list[str]:
                 f"{proved}] | {len(res.history)} | {wall:.1f} s | {row['t_one']:.2f} s "
                 f"({row['one'].payload:.4g} kg) | {ratio} | {direct} | {cert} |"
             )
+    pen = data.get("penalty")
+    if pen is not None:
+        res, wall = pen["result"], pen["wall"]
+        lo, hi = res.bracket
+        proved = " (proved)" if res.bracket_proved else ""
+        cert = {True: "yes", False: "no"}.get(res.certified, "not run")
+        first = rows[TASKS[0]]
+        lines.append(
+            f"| `{TASKS[0]}` | {float(np.diag(first['task'].W2)[0]):g} | pmp, joint limits as "
+            f"a penalty | {_kg(res.payload)} | [{lo:.4g}, {hi:.4g}{proved}] | "
+            f"{len(res.history)} | {wall:.1f} s | {first['t_one']:.2f} s "
+            f"({first['one'].payload:.4g} kg) | {wall / first['t_one']:.0f} | "
+            f"{_kg(res.direct_payload)} (best of {res.direct_starts}) | {cert} |"
+        )
     pmp = [rows[n]["pmp"]["result"].payload for n in TASKS]
     paper = [rows[n]["paper"]["result"].payload for n in TASKS]
     e = rows[TASKS[0]]["task"].search.accuracy
@@ -205,6 +227,19 @@ def section(data: dict, root: Path | None = None) -> list[str]:
         "speed limits; for the paper's problem without them the direct method finds more.",
         "",
     ]
+    if res.gap_cause == "joint limits":
+        lines[-1:-1] = [
+            "The search therefore does not certify the pmp answer against that limit: the two "
+            "methods answer different problems (its message names the joints it leaves)."
+        ]
+    if pen is not None:
+        p = pen["result"]
+        word = "certified" if p.certified else f"not certified ({p.gap_cause})"
+        lines[-1:-1] = [
+            f'With the limits a penalty of the TPBVP (`[limits] indirect = "penalty"`) its '
+            f"answer is {_kg(p.payload)}, {word} against {_kg(p.direct_payload)} "
+            f"({100 * (p.gap_relative or 0.0):+.2f} %) in {pen['wall']:.0f} s."
+        ]
     if sol is not None and "on_bound" in first:
         on, n = first["on_bound"]
         lines += [

@@ -185,13 +185,17 @@ def robust_section() -> list[str]:
         "",
         "Written by `examples/robust_vs_plain.py` (also runnable alone). The plain rule "
         "takes the first solver failure as the limit; the robust search retries a failed "
-        "probe (smoothed saturation, finer mesh, R continuation, a guess from the direct "
-        "solution), calls a probe `infeasible` only with a proof (above the best local "
+        "probe (payload steps from the best solution, a multi-arc TPBVP, smoothed "
+        "saturation, finer mesh, R continuation, a guess from the direct solution), calls "
+        "a probe `infeasible` only with a proof (above the best local "
         "optimum of the direct NLP found, or a static torque shortfall), and certifies the "
         "result against the direct method, resuming upward when the direct limit (one "
         "local optimum of the NLP, not an upper bound) is more than 2 % higher. "
-        "`wheeled-3link-strong` is our own task, built so that the plain rule stops early: "
-        "a three-link arm whose motors are strong for its links, on the Case 1 base.",
+        "`wheeled-3link-strong` is our own task, a three-link arm whose motors are strong "
+        "for its links, on the Case 1 base: the plain rule stopped far below its limit "
+        "there while the TPBVP's replay was judged from x₀ alone (its converged solutions "
+        "failed the replay); with the replay judged in segments it reaches the limit, in "
+        "more probes than the robust search.",
         "",
         *comparison(list(DEFAULT_TASKS)),
         "",
