@@ -153,10 +153,20 @@ def test_7_play_does_not_import_from_the_working_directory(tmp_path, solved):
     )
     try:
         url = proc.stdout.readline().strip()
-        assert url.startswith("http://127.0.0.1:"), (url, proc.stderr.read())
-    finally:
+        assert url.startswith("http://127.0.0.1:"), (url, proc.poll())
+        # Ctrl-C once the command says it is playing (as test_cli's play test): sent while
+        # it is still starting, on a loaded machine, it can be lost and the wait time out
+        deadline = time.monotonic() + SERVER_TIMEOUT
+        note = ""
+        while "Ctrl-C" not in note and time.monotonic() < deadline and proc.poll() is None:
+            note = proc.stderr.readline()
+        assert "Ctrl-C" in note, (note, proc.poll())
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=SERVER_TIMEOUT)
+        proc.communicate(timeout=SERVER_TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
     assert not marker.exists()
 
 
