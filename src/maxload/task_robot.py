@@ -11,6 +11,13 @@
     two-armed mobile manipulator; ``payload_frame`` to override the default).
 
 ``gravity`` is the world's gravity [m/s²] (default 9.81 m/s² along −z).
+
+``armature`` gives the arm joints a reflected motor inertia J_r N² [kg·m², kg for a
+prismatic joint]: one number for every arm joint or a list with one per arm joint
+(:meth:`maxload.model.robot.Robot.with_armature`).  URDF cannot state it; without the
+key the robot is as its URDF says (a mobile manipulator mounted with its own base gets
+:data:`~maxload.model.mobile.MIN_REFLECTED_INERTIA`).  A light wrist with no
+reflected inertia makes the TPBVP stiff (see the README, "Real arms").
 """
 
 from __future__ import annotations
@@ -41,7 +48,17 @@ def read_robot(
         A malformed table, or a robot that cannot be loaded (the message says why).
     """
     rt.check_unknown(
-        {"name", "urdf", "mount", "base", "side", "payload_frame", "base_joints", "gravity"}
+        {
+            "name",
+            "urdf",
+            "mount",
+            "base",
+            "side",
+            "payload_frame",
+            "base_joints",
+            "gravity",
+            "armature",
+        }
     )
     gravity = rt.vector("gravity", 3, default=[0.0, 0.0, -9.81], max_abs=MAX_GRAVITY)
     rname = rt.string("name", None)
@@ -57,7 +74,10 @@ def read_robot(
         for key in ("base", "side"):
             if rt.has(key):
                 raise rt.err(key, "only with robot.mount")
+    armature = rt.get("armature", None)
     if given is not None:
+        if armature is not None:
+            given = _with_armature(given, armature, source)
         given.set_gravity(gravity)
         return given
     try:
@@ -103,8 +123,18 @@ def read_robot(
         raise
     except MaxloadError as exc:
         raise TaskError("robot", str(exc), source) from None
+    if armature is not None:
+        robot = _with_armature(robot, armature, source)
     robot.set_gravity(gravity)
     return robot
+
+
+def _with_armature(robot: Robot, armature: Any, source: str | None) -> Robot:
+    """``robot`` with the table's ``armature`` (a bad value is a TaskError naming it)."""
+    try:
+        return robot.with_armature(armature)
+    except MaxloadError as exc:
+        raise TaskError("robot.armature", str(exc), source) from None
 
 
 def _looks_like_file(text: str) -> bool:

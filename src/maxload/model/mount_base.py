@@ -136,17 +136,26 @@ def build_base(
 
 
 # --------------------------------------------------------------------------- writing
-def with_armature(xml: str, joints: Sequence[str], armature: float) -> str:
+def with_armature(xml: str, joints: Sequence[str], armature: float | Sequence[float]) -> str:
     """URDF text with ``<dynamics armature="...">`` on the named joints.
 
-    urdfdom needs damping and friction in a ``<dynamics>`` element; zeros are
-    written where the joint has none.  See :mod:`maxload.model.mobile`.
+    ``armature`` is one value for every joint in ``joints`` or one per joint, in
+    their order [kg·m² or kg].  urdfdom needs damping and friction in a
+    ``<dynamics>`` element; zeros are written where the joint has none.  See
+    :mod:`maxload.model.mobile`.
     """
     import xml.etree.ElementTree as ET
 
+    names = list(joints)
+    if isinstance(armature, int | float | np.floating | np.integer):
+        values = [float(armature)] * len(names)
+    else:
+        values = [float(a) for a in armature]
+        if len(values) != len(names):
+            raise ValueError(f"{len(values)} armature values for {len(names)} joints")
+    wanted = dict(zip(names, values, strict=True))
     comments = re.findall(r"<!--.*?-->", xml, flags=re.S)
     root = ET.fromstring(xml.encode("utf-8"))
-    wanted = set(joints)
     for joint in root.findall("joint"):
         if joint.get("name") not in wanted:
             continue
@@ -155,7 +164,7 @@ def with_armature(xml: str, joints: Sequence[str], armature: float) -> str:
             dyn = ET.SubElement(joint, "dynamics")
         dyn.set("damping", dyn.get("damping", "0"))
         dyn.set("friction", dyn.get("friction", "0"))
-        dyn.set("armature", repr(float(armature)))
+        dyn.set("armature", repr(wanted[joint.get("name")]))
     ET.indent(root)
     body = ET.tostring(root, encoding="unicode")
     head = '<?xml version="1.0"?>\n' + "".join(c + "\n" for c in comments[:1])

@@ -386,6 +386,57 @@ class Robot:
         """An independent copy (its own model and data) carrying the same payload."""
         return self.at_payload(self.payload)
 
+    def with_armature(self, armature: float | Sequence[float]) -> Robot:
+        """This robot with reflected motor inertias on its arm joints, as a new object.
+
+        URDF has no element for a motor's rotor inertia J_r, which its gearbox of
+        ratio N reflects onto the joint axis as J_r N² (Pinocchio's *armature*: added
+        to the mass matrix's diagonal, and so to CRBA, RNEA and their derivatives).
+        The values replace the arm joints' armature (base joints keep theirs) and are
+        written into the robot's URDF text as ``<dynamics armature="...">``, so a
+        result directory's stored URDF carries them.
+
+        Parameters
+        ----------
+        armature
+            One value for every arm joint, or one per arm joint in
+            :attr:`arm_joints` order [kg·m² for revolute, kg for prismatic joints],
+            each finite and ≥ 0.
+
+        Raises
+        ------
+        InvalidValueError
+            A negative or non-finite value, or a list of the wrong length.
+        """
+        from maxload.model.mount_base import with_armature
+
+        expected = (
+            f"a reflected inertia ≥ 0 [kg·m²], or a list of {self.n_arm} (one per arm joint: "
+            f"{', '.join(self.arm_joints)})"
+        )
+        if isinstance(armature, bool):
+            raise InvalidValueError("armature", armature, expected)
+        if isinstance(armature, int | float | np.floating | np.integer):
+            values = np.full(self.n_arm, float(armature))
+        else:
+            try:
+                values = np.array([float(a) for a in armature], dtype=float)
+            except (TypeError, ValueError):
+                raise InvalidValueError("armature", armature, expected) from None
+            if values.shape != (self.n_arm,) or any(isinstance(a, bool) for a in armature):
+                raise InvalidValueError("armature", armature, expected)
+        if not np.all(np.isfinite(values)) or np.any(values < 0.0):
+            raise InvalidValueError("armature", armature, expected)
+        other = self.copy()
+        arm = np.array(other.model.armature, dtype=float)
+        arm[self.arm_v] = values
+        other.model.armature = arm
+        other.data = other.model.createData()
+        if other.urdf_xml:
+            other.urdf_xml = with_armature(other.urdf_xml, self.arm_joints, values)
+        other.metadata["armature"] = dict(zip(self.arm_joints, map(float, values), strict=True))
+        return other
+
     def __repr__(self) -> str:
         return (
             f"Robot({self.name!r}, base={list(self.base_joints)}, arm={list(self.arm_joints)}, "

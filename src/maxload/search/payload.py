@@ -103,6 +103,7 @@ from maxload.search.proofs import (
     limits_only_the_nlp_keeps,
     static_proof,
     static_shortfalls,
+    stiffness_note,
 )
 from maxload.search.resume import mesh_matches, solution_from_mesh
 from maxload.task import Task
@@ -542,7 +543,7 @@ def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict
             f"gap {gap:.3g} kg ({100 * rel:.1f} %) to the direct limit {direct.payload:.4g} kg: "
             f"the TPBVP did not converge or verify above {payload:.4g} kg ({len(above)} probes, "
             f"{n_retries} retries); the limit of the indirect method here is the solver's"
-        )
+        ) + stiffness_note(direct.task, bracket.solution)
     else:
         cause = "mixed"
         counts = {o: sum(p.outcome == o for p in above) for o in sorted(outcomes)}

@@ -428,3 +428,50 @@ def describe_limits_left(left) -> str:
     """``elbow_joint velocity by 0.398, ...``: the excursions, worst first [rad, rad/s, m, m/s]."""
     worst = sorted(left, key=lambda v: -abs(v.amount))
     return ", ".join(f"{v.joint} {v.quantity} by {abs(v.amount):.3g}" for v in worst)
+
+
+def stiffness_note(task: Task, sol: TPBVPResult | None) -> str:
+    """Why a TPBVP may be hard to converge here: its stiffness and the arm's lightest inertia.
+
+    The fastest mode λ of the state–costate system at ``sol``
+    (:func:`~maxload.indirect.mesh.fastest_mode`) grows as √(W₂/R)/I with I the
+    arm's smallest mass-matrix eigenvalue (a light wrist joint against Eq. 26's small
+    R): boundary layers of width ~1/λ at both ends, and near the limit a Newton basin
+    in the payload that shrinks with them (a Panda on the planar base, λ·t_f ≈ 10⁴:
+    warm starts 0.25 kg apart fail at 13.5 kg, 87 % of its direct limit; with a
+    reflected inertia of 0.1 kg·m² on each joint, λ·t_f ≈ 600 and steps of 0.4 kg
+    converge up to 97 %).  A motor's rotor, reflected through its gearbox, is the
+    inertia URDF leaves out (``[robot] armature``).
+
+    Returns
+    -------
+    str
+        "" when ``sol`` is not a converged TPBVP solution or the problem is not stiff
+        (λ·t_f ≤ :data:`~maxload.indirect.mesh.STIFF_PRODUCT`), else a clause to append
+        to a message.
+    """
+    from maxload.indirect.mesh import STIFF_PRODUCT, fastest_mode
+    from maxload.indirect.pmp import build_problem
+
+    if sol is None or not getattr(sol, "success", False) or getattr(sol, "raw", None) is None:
+        return ""
+    problem = build_problem(task, float(sol.payload))
+    lam = fastest_mode(problem, np.asarray(sol.raw.x), np.asarray(sol.raw.y))
+    product = lam * float(sol.final_time)
+    if product <= STIFF_PRODUCT:
+        return ""
+    robot = task.robot.at_payload(float(sol.payload))
+    q = robot.neutral()
+    lightest, joint = math.inf, ""
+    for k in np.linspace(0, sol.q.shape[1] - 1, 5).astype(int):
+        q[robot.arm_q] = sol.q[:, k]
+        block = robot.mass_matrix(q)[np.ix_(robot.arm_v, robot.arm_v)]
+        w, vec = np.linalg.eigh(block)
+        if w[0] < lightest:
+            lightest, joint = float(w[0]), robot.arm_joints[int(np.argmax(np.abs(vec[:, 0])))]
+    return (
+        f"; the TPBVP is stiff here (fastest mode {lam:.3g} 1/s, λ·t_f = {product:.3g}): the "
+        f"arm's smallest inertia is {lightest:.3g} kg·m², mostly {joint}, against Eq. 26's "
+        "R; motors' reflected inertia, which URDF does not state, is the usual missing term "
+        "([robot] armature)"
+    )
