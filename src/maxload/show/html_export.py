@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from maxload._files import write_text
 from maxload.errors import InvalidValueError
+from maxload.show.geometry import check_geometry
 from maxload.show.motion import as_trajectory, check_task, positive, trajectory_configurations
 from maxload.show.scene import build_scene, import_meshcat
 
@@ -146,34 +147,38 @@ def scene_html(
     *,
     loop: bool = True,
     speed: float = 1.0,
+    geometry: str = "visual",
 ) -> str:
     """The self-contained HTML page of :func:`export_html`, as text.
 
     Parameters
     ----------
-    result, task, fps, loop, speed
+    result, task, fps, loop, speed, geometry
         As for :func:`export_html`.
 
     Returns
     -------
     str
         The page: meshcat's viewer script and the scene's commands inline; the
-        title and the caption give the task, the payload m_p [kg] and t_f [s].
+        title and the caption give the task, the payload m_p [kg] and t_f [s],
+        and say when the robot is drawn with its collision geometry.
     """
     meshcat = import_meshcat()
 
     traj = as_trajectory(result)
     task = check_task(traj, task)
     speed = positive("speed", speed)
+    geometry = check_geometry(geometry)
     times, Q = trajectory_configurations(traj, task, fps=fps)
     recorder = _SceneRecorder()
     vis = meshcat.Visualizer(window=recorder)
-    info = build_scene(vis, task, traj, times, Q, speed=speed, loop=loop)
+    info = build_scene(vis, task, traj, times, Q, speed=speed, loop=loop, geometry=geometry)
     commands = ",\n".join(f'"{base64.b64encode(c).decode("ascii")}"' for c in recorder.commands())
     status = " (not converged)" if getattr(traj, "success", None) is False else ""
+    drawn = "; collision geometry" if geometry == "collision" else ""
     caption = (
         f"{html.escape(task.name)}: payload <i>m</i><sub>p</sub> = {traj.payload:.4g} kg, "
-        f"<i>t</i><sub>f</sub> = {info.duration:.3g} s{status}"
+        f"<i>t</i><sub>f</sub> = {info.duration:.3g} s{status}{drawn}"
     )
     return _HTML_TEMPLATE.format(
         title=html.escape(f"maxload — {task.name}, payload {traj.payload:.4g} kg"),
@@ -191,12 +196,16 @@ def export_html(
     *,
     loop: bool = True,
     speed: float = 1.0,
+    geometry: str = "visual",
 ) -> Path:
     """Write the animated scene as one self-contained HTML file.
 
     The page holds meshcat's viewer script and the scene (robot, payload
     sphere, tool path, keyframes); it opens from disk and plays with no server
-    and no network.  The file is written atomically
+    and no network.  It embeds every mesh the robot is drawn with: with the
+    example-robot-data arms' visual meshes a page is about 9-15 MB, with their
+    collision meshes (``geometry="collision"``) about 1-2 MB, most of it
+    meshcat's viewer script (~0.85 MB).  The file is written atomically
     (:func:`maxload._files.write_text`: a temporary file in the same directory,
     then :func:`os.replace`); on failure the old file is left as it was and the
     ``OSError`` is raised.
@@ -216,6 +225,10 @@ def export_html(
         Repeat the animation without end.
     speed
         Playback speed, 1 = real time [1].
+    geometry
+        The robot's geometry drawn: ``"visual"`` (the URDF's visual elements) or
+        ``"collision"`` (its collision elements, in one colour;
+        :func:`maxload.show.geometry.robot_geometry`).
 
     Returns
     -------
@@ -225,13 +238,13 @@ def export_html(
     Raises
     ------
     InvalidValueError
-        Bad result, task, fps or speed, or a directory that does not exist.
+        Bad result, task, fps, speed or geometry, or a directory that does not exist.
     """
     target = Path(path)
     if not target.parent.is_dir():
         raise InvalidValueError("path", str(path), "a file in an existing directory")
     t0 = time.perf_counter()
-    text = scene_html(result, task, fps, loop=loop, speed=speed)
+    text = scene_html(result, task, fps, loop=loop, speed=speed, geometry=geometry)
     write_text(target, text)
     log.info("wrote %s (%.1f kB, %.2f s)", target, len(text) / 1e3, time.perf_counter() - t0)
     return target

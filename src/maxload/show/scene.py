@@ -2,11 +2,15 @@
 
 :func:`build_scene` draws into any meshcat ``Visualizer`` (a live server's,
 or the recording window of :mod:`maxload.show.html_export`): the robot's
-visual primitives from its URDF (through
-:class:`pinocchio.visualize.MeshcatVisualizer`), the payload as a sphere at the
+geometry from its URDF (through :class:`pinocchio.visualize.MeshcatVisualizer`),
+the payload as a sphere at the
 payload frame, the tool path as a line, and the motion as a meshcat
 *animation* (keyframes sent once), so the browser replays, scrubs and loops
 it without Python.
+
+The robot is drawn with its URDF's ``<visual>`` geometry (``geometry="visual"``,
+the default) or its ``<collision>`` geometry (``geometry="collision"``): see
+:mod:`maxload.show.geometry`.
 
 The payload sphere grows with the mass as a steel ball does, but never beyond
 :data:`PAYLOAD_MAX_FRACTION` of the arm's reach (the largest distance from the
@@ -28,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from maxload.show.geometry import check_geometry, robot_geometry, viewer_class
 from maxload.show.motion import PLAY_FPS
 
 if TYPE_CHECKING:
@@ -100,6 +105,7 @@ class SceneInfo:
     tool_path: np.ndarray
     payload_radius: float
     reach: float
+    geometry: str = "visual"
 
 
 def build_scene(
@@ -111,6 +117,7 @@ def build_scene(
     *,
     speed: float = 1.0,
     loop: bool = False,
+    geometry: str = "visual",
 ) -> SceneInfo:
     """Draw robot, payload and tool path into ``vis`` and set the animation.
 
@@ -129,40 +136,39 @@ def build_scene(
         Playback speed, 1 = real time [1].
     loop
         Repeat the animation without end.
+    geometry
+        The robot's geometry drawn, ``"visual"`` or ``"collision"``
+        (:func:`maxload.show.geometry.robot_geometry`).
+
+    Raises
+    ------
+    InvalidValueError
+        ``geometry`` is not one of :data:`~maxload.show.geometry.GEOMETRIES`.
     """
+    geometry = check_geometry(geometry)
     import_meshcat()
     import meshcat.geometry as mg
     import meshcat.transformations as mtf
     import pinocchio as pin
     from meshcat.animation import Animation
-    from pinocchio.visualize import MeshcatVisualizer
 
     robot = task.robot
     model = robot.model
-    gmodel = pin.GeometryModel()
     try:
-        from maxload.model.arm_source import mesh_package_dirs
-
-        dirs = [str(d) for d in mesh_package_dirs()]
-        if robot.urdf_xml:
-            gmodel = pin.buildGeomFromUrdfString(
-                model, robot.urdf_xml, pin.GeometryType.VISUAL, package_dirs=dirs
-            )
-        elif robot.urdf_path is not None:
-            gmodel = pin.buildGeomFromUrdf(
-                model, str(robot.urdf_path), pin.GeometryType.VISUAL, package_dirs=dirs
-            )
-        else:
-            log.warning("robot %s has no URDF: drawing the payload and tool path only", robot.name)
+        gmodel = robot_geometry(robot, geometry)
     except (RuntimeError, ValueError) as exc:  # e.g. a mesh file that cannot be found
         first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
         log.warning(
-            "robot %s: no visuals (%s); drawing payload and tool path only", robot.name, first
+            "robot %s: no %s geometry (%s); drawing payload and tool path only",
+            robot.name,
+            geometry,
+            first,
         )
+        gmodel = pin.GeometryModel()
 
     root = f"{SCENE_ROOT}/{node_name(task.name)}"
     vis[SCENE_ROOT].delete()
-    viewer = MeshcatVisualizer(model, None, gmodel)
+    viewer = viewer_class(geometry)(model, None, gmodel)
     with warnings_as_log():
         viewer.initViewer(viewer=vis)
         viewer.loadViewerModel(rootNodeName=f"{root}/robot")
@@ -223,6 +229,7 @@ def build_scene(
         tool_path=tool,
         payload_radius=radius,
         reach=reach,
+        geometry=geometry,
     )
 
 

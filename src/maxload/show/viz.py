@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from maxload.errors import MaxloadError
+from maxload.show.geometry import check_geometry
 from maxload.show.html_export import HTML_FPS, export_html, scene_html
 from maxload.show.motion import (
     PLAY_FPS,
@@ -265,6 +266,7 @@ def play(
     loop: bool = False,
     speed: float = 1.0,
     fps: float = PLAY_FPS,
+    geometry: str = "visual",
 ) -> str:
     """Show a solution in meshcat and animate it.
 
@@ -286,6 +288,9 @@ def play(
         Playback speed, 1 = real time [1].
     fps
         Keyframes per second of motion [1/s].
+    geometry
+        The robot's geometry drawn, ``"visual"`` or ``"collision"``
+        (:func:`maxload.show.geometry.robot_geometry`).
 
     Returns
     -------
@@ -295,19 +300,20 @@ def play(
     Raises
     ------
     InvalidValueError
-        Bad result, task, speed or fps.
+        Bad result, task, speed, fps or geometry.
     VisualizationError
         The server could not be started or did not answer.
     """
     traj = as_trajectory(result)
     task = check_task(traj, task)
     speed = positive("speed", speed)
+    geometry = check_geometry(geometry)
     times, Q = trajectory_configurations(traj, task, fps=fps)
     import zmq
 
     vis = _visualizer(zmq_url)
     try:
-        info = build_scene(vis, task, traj, times, Q, speed=speed, loop=loop)
+        info = build_scene(vis, task, traj, times, Q, speed=speed, loop=loop, geometry=geometry)
     except zmq.ZMQError as exc:
         _forget(vis.window.zmq_url)
         raise VisualizationError(
