@@ -19,7 +19,9 @@ Then, from the saved result (what ``maxload plot`` and ``maxload html`` read bac
   its DC-motor bounds (PNG at :data:`GALLERY_DPI` dpi in a palette of
   :data:`PNG_COLORS` colours, so each stays under :data:`MAX_PNG_BYTES`);
 * ``OUT/TASK.html`` (unless ``--no-html``): the self-contained meshcat playback
-  (``maxload html``), which embeds the robot's meshes: several MB per robot;
+  (``maxload html --geometry collision``), which embeds the robot's collision
+  meshes: 1-2 MB per robot, small enough for the repository.  ``--geometry
+  visual`` embeds the visual meshes instead (COLLADA, 9-15 MB per robot);
 * ``OUT/captions.md``: per task the payload, what was checked and what was not,
   and the size of each file, measured on this run.
 
@@ -27,6 +29,10 @@ Usage::
 
     python examples/gallery.py [--tasks TASK ...] [--results DIR] [--nodes N]
                                [--out docs/gallery] [--work out/gallery] [--no-html]
+                               [--geometry collision|visual]
+
+``--results out/gallery`` redraws from the direct solutions an earlier run left
+in ``--work`` (figures, pages and captions, no NLP solved).
 
 Headless.  ``--tasks single-link --nodes 20`` runs in seconds (the smoke test).
 """
@@ -54,6 +60,10 @@ GALLERY_DPI = 90
 PNG_COLORS = 128
 #: Largest PNG meant for the repository [bytes].
 MAX_PNG_BYTES = 150_000
+#: Robot geometry of the playback pages (``maxload html --geometry``).
+DEFAULT_GEOMETRY = "collision"
+#: Largest playback page meant for the repository [bytes].
+MAX_HTML_BYTES = 2_500_000
 
 log = logging.getLogger("gallery")
 
@@ -85,11 +95,13 @@ def figures(result: Path, out: Path) -> list[Path]:
     return written
 
 
-def playback(result: Path, out: Path) -> Path:
-    """``maxload html RESULT -o OUT/TASK.html``."""
+def playback(result: Path, out: Path, geometry: str = DEFAULT_GEOMETRY) -> Path:
+    """``maxload html RESULT -o OUT/TASK.html --geometry GEOMETRY``."""
     page = out / f"{load_result(result).task_name}.html"
-    if maxload_main(["html", str(result), "-o", str(page)]) != 0:
+    if maxload_main(["html", str(result), "-o", str(page), "--geometry", geometry]) != 0:
         raise SystemExit(f"maxload html {result} failed")
+    if geometry == DEFAULT_GEOMETRY and page.stat().st_size > MAX_HTML_BYTES:
+        log.warning("%s: %d bytes, above %d", page, page.stat().st_size, MAX_HTML_BYTES)
     return page
 
 
@@ -101,8 +113,12 @@ def unit(robot, violation: dict) -> str:
     return base if violation["quantity"] == "position" else f"{base}/s"
 
 
-def caption(result: Path, files: list[Path], seconds: float) -> str:
-    """What the gallery says of one task: payload, what was checked, what was not."""
+def caption(result: Path, files: list[Path], seconds: float, geometry: str | None = None) -> str:
+    """What the gallery says of one task: payload, what was checked, what was not.
+
+    ``seconds`` is this run's wall time for the task, used where the saved
+    result records none; ``geometry`` the robot geometry of its playback page.
+    """
     saved = load_result(result)
     rec = saved.record
     ver = rec.verification
@@ -120,7 +136,7 @@ def caption(result: Path, files: list[Path], seconds: float) -> str:
     else:
         lines.append(
             f"- direct method ({rec.method}, {rec.nodes} nodes): m_p = {rec.payload:.2f} kg "
-            f"in t_f = {rec.final_time:g} s (IPOPT, {seconds:.0f} s wall)"
+            f"in t_f = {rec.final_time:g} s (IPOPT, {rec.timings.total or seconds:.0f} s wall)"
         )
     if ver is not None:
         verdict = "passed" if ver.passed else "FAILED"
@@ -136,7 +152,8 @@ def caption(result: Path, files: list[Path], seconds: float) -> str:
             lines.append("- joint limits: respected along the motion")
     lines.append(certificate(rec))
     sizes = ", ".join(f"`{f.name}` {f.stat().st_size / 1e3:.0f} kB" for f in files)
-    lines += [f"- files: {sizes}", ""]
+    drawn = f" (playback: {geometry} geometry)" if geometry else ""
+    lines += [f"- files: {sizes}{drawn}", ""]
     return "\n".join(lines)
 
 
@@ -169,6 +186,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/gallery"))
     parser.add_argument("--work", type=Path, default=Path("out/gallery"))
     parser.add_argument("--no-html", dest="html", action="store_false")
+    parser.add_argument(
+        "--geometry",
+        choices=("collision", "visual"),
+        default=DEFAULT_GEOMETRY,
+        help="robot geometry of the playback pages: collision (default, 1-2 MB a page) or "
+        "visual (the URDF's visual meshes, 9-15 MB a page)",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -185,8 +209,8 @@ def main(argv: list[str] | None = None) -> int:
         seconds = time.perf_counter() - t0
         files = figures(result, args.out)
         if args.html:
-            files.append(playback(result, args.out))
-        parts.append(caption(result, files, seconds))
+            files.append(playback(result, args.out, args.geometry))
+        parts.append(caption(result, files, seconds, args.geometry if args.html else None))
         log.info("%s: %s", task, ", ".join(str(f) for f in files))
     (args.out / "captions.md").write_text("\n".join(parts), encoding="utf-8")
     return 0

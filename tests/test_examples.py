@@ -70,9 +70,11 @@ def test_gallery_on_one_cheap_task(tmp_path: Path) -> None:
     for stem in ("single-link-path.png", "single-link-torques.png"):
         data = (out / stem).read_bytes()
         assert data.startswith(b"\x89PNG") and len(data) <= 150_000
-    assert (out / "single-link.html").read_text(encoding="utf-8").startswith("<!DOCTYPE html>")
+    page = (out / "single-link.html").read_text(encoding="utf-8")
+    assert page.startswith("<!DOCTYPE html>") and "; collision geometry</div>" in page
     captions = (out / "captions.md").read_text(encoding="utf-8")
     assert "### `single-link`" in captions and "m_p = 1.2" in captions
+    assert "`single-link.html`" in captions and "(playback: collision geometry)" in captions
     assert "not certified" in captions and "open-loop replay:" in captions
     assert (work / "single-link" / "robot.urdf").is_file()
 

@@ -387,6 +387,15 @@ def test_html(tmp_path, solved):
     proc = ok(run("html", str(solved), "-o", str(target)))
     assert proc.stdout.strip() == str(target)
     assert target.read_text(encoding="utf-8").lstrip().lower().startswith("<!doctype html")
+    assert "collision geometry" not in target.read_text(encoding="utf-8")
+
+
+@pytest.mark.skipif(not HAVE_VIZ, reason="maxload.show.viz not available")
+def test_html_with_collision_geometry(tmp_path, solved):
+    target = tmp_path / "collision.html"
+    proc = ok(run("html", str(solved), "-o", str(target), "--geometry", "collision"))
+    assert proc.stdout.strip() == str(target)
+    assert "; collision geometry</div>" in target.read_text(encoding="utf-8")
 
 
 @pytest.mark.skipif(not HAVE_VIZ, reason="maxload.show.viz not available")
@@ -480,6 +489,8 @@ def test_other_verbs_refuse_a_non_result(tmp_path, verb):
         (("solve", TASK, "--nodes", "50"), "--method direct"),
         (("solve", TASK, "--bracketing", "direct", "--plain"), "--plain"),
         (("solve", TASK, "--bracketing", "golden"), "--bracketing"),
+        (("html", "out/x", "-o", "x.html", "--geometry", "wire"), "--geometry"),
+        (("play", "out/x", "--geometry", "Visual"), "--geometry"),
     ],
 )
 def test_bad_arguments(args, needle):

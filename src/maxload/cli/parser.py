@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from maxload.cli.render import PROG
 from maxload.direct import DEFAULT_NODES
 from maxload.direct.transcription import MAX_NODES
+from maxload.show.geometry import GEOMETRIES
 from maxload.task import FINAL_TIME_RANGE
 
 #: Test hook: behave as if interrupted after this many newly solved probes.
@@ -31,6 +32,17 @@ DIRECT_SCHEMES = ("trapezoidal", "hermite-simpson")
 BRACKETINGS = ("auto", "fig1", "direct")
 #: Most final times one ``sweep`` solves.
 FINAL_TIMES_MAX = 1000
+
+
+def _geometry_option(p: argparse.ArgumentParser) -> None:
+    """``--geometry visual|collision``: the robot geometry a playback draws."""
+    p.add_argument(
+        "--geometry",
+        choices=GEOMETRIES,
+        default="visual",
+        help="the robot's URDF geometry drawn: visual (default; meshes of several MB on the "
+        "real arms) or collision (their small collision meshes, in one colour)",
+    )
 
 
 class UsageError(Exception):
@@ -393,10 +405,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("result", metavar="RESULT")
     p.add_argument("--open", action="store_true", help="open the viewer in a web browser")
     p.add_argument("--loop", action="store_true", help="repeat the motion")
+    _geometry_option(p)
 
     p = verb("html", "write a self-contained HTML playback of a result")
     p.add_argument("result", metavar="RESULT")
     p.add_argument("-o", "--output", type=_path, required=True, metavar="FILE")
+    _geometry_option(p)
 
     p = verb(
         "demo", "solve Case 1 and write its figures and HTML playback", [search_rule, out_options]

@@ -189,8 +189,11 @@ def viewer_class(geometry: str) -> type:
     Parameters
     ----------
     geometry
-        One of :data:`GEOMETRIES`: with ``"collision"`` COLLADA meshes take the
-        geometry object's colour; with ``"visual"`` they keep their own.
+        One of :data:`GEOMETRIES`.  With ``"collision"`` COLLADA meshes take the
+        geometry object's colour; with ``"visual"`` they keep their own.  Either
+        model is handed to the visualizer as its *visual* model (the one it
+        shows; it hides its collision group), so the robot's nodes are
+        ``ROOT/visuals/NAME`` in both.
     """
     import meshcat.geometry as mg
     import umsgpack

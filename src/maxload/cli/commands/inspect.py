@@ -115,7 +115,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     saved, task, sol = _saved_solution(args.result)
     from maxload.show import viz
 
-    url = viz.play(sol, task=task, open_browser=args.open, loop=args.loop)
+    url = viz.play(sol, task=task, open_browser=args.open, loop=args.loop, geometry=args.geometry)
     try:  # from here on Ctrl-C is the normal way out
         if args.json:
             print_json({"url": url, "result": str(saved.path)})
@@ -162,7 +162,7 @@ def cmd_html(args: argparse.Namespace) -> int:
 
     output = check_output_file(Path(args.output), saved.path)
     try:
-        path = viz.export_html(sol, output, task=task)
+        path = viz.export_html(sol, output, task=task, geometry=args.geometry)
     except OSError as exc:
         raise ResultFileError(
             f"{output}: cannot write the HTML playback ({exc.strerror or exc})"
