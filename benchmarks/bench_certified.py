@@ -12,7 +12,7 @@ Usage::
     python benchmarks/bench_certified.py [--tasks ur5-track-gravity ...] [--out FILE]
                                          [--save DIR]
 
-``--save DIR`` also writes each search's result directory, ``DIR/TASK`` (what
+``--save DIR`` also writes each search's result directory, ``DIR/NAME`` (NAME the task's name; what
 ``maxload solve TASK --out DIR/TASK`` writes: ``maxload plot``, ``html`` and
 ``verify`` read it; ``examples/gallery.py --results DIR`` draws from it).
 
@@ -58,7 +58,7 @@ def bench(name: str, save: Path | None = None) -> tuple[str, list[str]]:
         from maxload.results import write_result
 
         write_result(
-            save / name,
+            save / task.name,
             res,
             task,
             timings={"total": t_search},
