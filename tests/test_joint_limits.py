@@ -37,7 +37,7 @@ def single_link(limits: str = "") -> object:
 def test_urdf_limits_and_their_sources():
     task = load_task("ur5-track-gravity")
     described = task.describe()["limits"]
-    assert described["indirect"] == "check"
+    assert described["indirect"] == "penalty"  # the task's [limits] indirect
     elbow = described["joints"]["elbow_joint"]
     assert elbow["position_source"] == "urdf" and elbow["velocity_source"] == "urdf"
     model = task.robot.model
@@ -192,7 +192,10 @@ def test_the_summary_says_where_each_bound_came_from():
     task = load_task("ur5-track-gravity")
     text = dict([bounds_row(task.describe())])["bounds"]
     assert "torque lines urdf (all 6)" in text and "ranges urdf (all 6)" in text
-    assert "limits in the indirect method: checked" in text
+    assert "limits in the indirect method: a penalty" in text
+    assert "limits in the indirect method: checked" in dict(
+        [bounds_row(single_link().describe())]
+    )["bounds"]
     tight = single_link('[limits]\nindirect = "penalty"\nvelocity = { joint1 = 3.0 }\n')
     text = dict([bounds_row(tight.describe())])["bounds"]
     assert "speed limits task (all 1)" in text and "a penalty" in text

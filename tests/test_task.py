@@ -764,6 +764,10 @@ def test_real_robot_tasks_mount_their_robot(name, arm, n_base) -> None:
     up = robot.model.upperPositionLimit[robot.arm_q]
     for x in (task.x0, task.xf):
         assert np.all(lo <= x[:arm]) and np.all(x[:arm] <= up)
+    # the motors' reflected inertia, which the URDF cannot state, and its limits kept by the TPBVP
+    np.testing.assert_allclose(robot.model.armature[robot.arm_v], 0.1)
+    np.testing.assert_allclose(robot.model.armature[robot.base_v], 0.0)
+    assert task.limits.mode == "penalty"
 
 
 def test_robot_mount_table_errors() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import tomllib
 
 import numpy as np
 import pytest
@@ -54,8 +55,20 @@ def test_the_paper_case_is_not_stiff_and_its_guess_is_left_alone() -> None:
     assert t is guess[0] and y is guess[1]
 
 
+def ur5_as_its_urdf_says() -> maxload.Task:
+    """The bundled UR5 task with no reflected rotor inertia (its URDF alone): stiff."""
+    from importlib import resources
+
+    from maxload.task import task_from_dict
+
+    text = resources.files("maxload.tasks").joinpath("ur5-track-gravity.toml").read_text()
+    doc = tomllib.loads(text)
+    doc["robot"]["armature"] = 0.0
+    return task_from_dict(doc)
+
+
 def test_a_real_arm_is_stiff_and_its_guess_is_graded() -> None:
-    task = maxload.load_task("ur5-track-gravity")
+    task = ur5_as_its_urdf_says()
     prob = build_problem(task, 5.0)
     guess = initial_guess(prob)
     lam = fastest_mode(prob, *guess)
