@@ -193,9 +193,13 @@ def test_the_summary_says_where_each_bound_came_from():
     text = dict([bounds_row(task.describe())])["bounds"]
     assert "torque lines urdf (all 6)" in text and "ranges urdf (all 6)" in text
     assert "limits in the indirect method: a penalty" in text
-    assert "limits in the indirect method: checked" in dict(
-        [bounds_row(single_link().describe())]
-    )["bounds"]
+    assert "rotor inertia 0.1 kg·m² on every arm joint" in text
+    assert task.describe()["armature"] == {j: 0.1 for j in task.robot.arm_joints}
+    assert "rotor inertia" not in dict([bounds_row(single_link().describe())])["bounds"]
+    assert (
+        "limits in the indirect method: checked"
+        in dict([bounds_row(single_link().describe())])["bounds"]
+    )
     tight = single_link('[limits]\nindirect = "penalty"\nvelocity = { joint1 = 3.0 }\n')
     text = dict([bounds_row(tight.describe())])["bounds"]
     assert "speed limits task (all 1)" in text and "a penalty" in text

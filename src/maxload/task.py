@@ -213,6 +213,10 @@ class Task:
             "arm_joints": list(self.robot.arm_joints),
             "base_joints": list(self.robot.base_joints),
             "gravity": self.robot.gravity_vector.tolist(),
+            "armature": {
+                j: float(self.robot.model.armature[i])
+                for j, i in zip(self.robot.arm_joints, self.robot.arm_v, strict=True)
+            },
             "final_time": self.final_time,
             "base_motion": self.base_motion.describe(),
             "x0": self.x0.tolist(),

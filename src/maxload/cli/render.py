@@ -166,6 +166,14 @@ def bounds_row(described: dict) -> tuple[str, str] | None:
             parts.append(f"{what} " + _by_source({j: d.get(key) for j, d in joints.items()}))
         how = "a penalty" if limits.get("indirect") == "penalty" else "checked"
         parts.append(f"limits in the indirect method: {how}")
+    armature = described.get("armature") or {}
+    if any(v > 0.0 for v in armature.values()):
+        values = set(armature.values())
+        parts.append(
+            f"rotor inertia {values.pop():g} kg·m² on every arm joint"
+            if len(values) == 1
+            else "rotor inertia " + ", ".join(f"{j} {v:g}" for j, v in armature.items())
+        )
     return ("bounds", ", ".join(parts)) if parts else None
 
 
