@@ -90,7 +90,7 @@ def test_ur5_converges_and_verifies_from_the_min_cost_guess() -> None:
     """From the 60-node min-cost direct guess: 523 nodes and 8 meshes before grading."""
     from maxload.direct.min_cost import solve_min_cost
 
-    task = maxload.load_task("ur5-track-gravity")
+    task = ur5_as_its_urdf_says()
     guess = solve_min_cost(task, 14.9, nodes=60)
     sol = maxload.solve_tpbvp(task, 14.9, guess=guess, continuation=False)
     assert sol.success and sol.nodes < 450

@@ -46,6 +46,13 @@ def user_task(tmp: Path, name: str, robot_table: str, urdf: Path, replace: str) 
     return path
 
 
+def bundled_robot_lines(name: str, last: str) -> str:
+    """The bundled task's ``[robot]`` table from its header through the line ``last``."""
+    text = bundled_text(name)
+    start = text.index("[robot]\n")
+    return text[start : text.index(last, start) + len(last)]
+
+
 def travel(result: Path, urdf: Path, elsewhere: Path) -> Path:
     """Copy the result elsewhere and delete the URDF its task names."""
     shutil.copytree(result, elsewhere, ignore=shutil.ignore_patterns(".maxload.lock"))
@@ -124,16 +131,17 @@ def test_mounted_ur5_with_package_meshes_travels(tmp_path, capsys):
     task = user_task(
         tmp_path / "src",
         "ur5-track-gravity",
-        f'[robot]\nmount = "{urdf.name}"\nbase = "track"\npayload_frame = "tool0"\n',
+        f'[robot]\nmount = "{urdf.name}"\nbase = "track"\npayload_frame = "tool0"\n'
+        "armature = 0.1\n",
         urdf,
-        '[robot]\nmount = "ur5"                 # put on maxload\'s track; payload frame tool0\n'
-        'base = "track"\n',
+        bundled_robot_lines("ur5-track-gravity", 'base = "track"\n'),
     )
     out = tmp_path / "src" / "res"
     assert main(["tpbvp", str(task), "--payload", "1", "--out", str(out)]) == 0
     stored = (out / ROBOT_FILE).read_text()
     meshes = set(re.findall(r'filename="([^"]+)"', stored))
     assert meshes and all(m.startswith("package://example-robot-data/") for m in meshes)
+    assert 'armature="0.1"' in stored  # the rotor inertia travels with the robot
     moved = travel(out, tmp_path / "src" / urdf.name, tmp_path / "elsewhere" / "res")
     check_travelled(moved, capsys)
     page = (moved / "playback.html").read_text()
