@@ -11,10 +11,7 @@ collision model holds the primitive shapes (cylinders, spheres, boxes).
 from __future__ import annotations
 
 import base64
-import os
 import re
-import shutil
-import subprocess
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -22,7 +19,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
-from PIL import Image
 
 from maxload.errors import InvalidValueError
 from maxload.model.mount_base import BASE_RGBA
@@ -261,20 +257,6 @@ def test_ur5_collision_meshes_get_unit_normals(ur5: Task) -> None:
 
 
 # -------------------------------------------------------------------- browser
-#: Chromium as tests/show/test_viz.py runs it (WebGL through SwiftShader).
-CHROMIUM_FLAGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-    "--disable-sync",
-    "--disable-quic",
-    "--window-size=800,600",
-)
-CHROMIUM_TIMEOUT = 90.0  # [s]
 #: Screen rows of meshcat's "Open Controls" bar (black) and of the caption [px].
 TOP_BAR_ROWS = 25
 CAPTION_ROWS = 40
@@ -286,26 +268,9 @@ MAX_DARK_PIXELS = 2_000
 
 
 def test_collision_page_is_shaded_in_headless_chromium(
-    pages: dict[str, Path], tmp_path: Path
+    pages: dict[str, Path], tmp_path: Path, screenshot
 ) -> None:
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is not installed (CI must run the browser test)")
-        pytest.skip("chromium is not installed")
-    shot = tmp_path / "collision.png"
-    cmd = [
-        chromium,
-        *CHROMIUM_FLAGS,
-        "--virtual-time-budget=1000",
-        f"--user-data-dir={tmp_path / 'profile'}",
-        f"--screenshot={shot}",
-        pages["collision"].resolve().as_uri(),
-    ]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=CHROMIUM_TIMEOUT)
-    assert run.returncode == 0 and shot.is_file(), run.stderr[-2000:]
-    with Image.open(shot) as img:
-        px = np.asarray(img.convert("RGB"), dtype=float)
+    px = screenshot(pages["collision"], tmp_path / "collision.png", 1000).astype(float)
     r, g, b = px[..., 0], px[..., 1], px[..., 2]
     ratio_r, ratio_g = r / np.maximum(b, 1.0), g / np.maximum(b, 1.0)
     # COLLISION_RGBA has r/b = 0.79, g/b = 0.90; meshcat's sky is bluer, the grid greyer

@@ -16,7 +16,6 @@ import logging
 import math
 import os
 import re
-import shutil
 import subprocess
 import sys
 import urllib.request
@@ -47,20 +46,6 @@ TOOL_ATOL = 1e-2
 MIN_COLOURS = 500
 MIN_ORANGE_PIXELS = 200
 MIN_PAYLOAD_PIXELS = 20
-CHROMIUM_TIMEOUT = 90.0  # [s]
-CHROMIUM_FLAGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    # WebGL through SwiftShader (software); Chromium no longer falls back to it unasked
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-    "--disable-sync",
-    "--disable-quic",
-    "--window-size=800,600",
-)
 #: Page time before the screenshots [ms]: (virtually) at once, and after the motion.
 START_VIRTUAL_MS = 1
 END_VIRTUAL_MS = 8000
@@ -430,37 +415,11 @@ def test_play_reports_unreachable_server(
 
 
 # ------------------------------------------------------------------- browser
-def png_pixels(path: Path) -> np.ndarray:
-    """An RGB screenshot as an (H, W, 3) int array (Pillow comes with meshcat)."""
-    from PIL import Image
-
-    with Image.open(path) as img:
-        return np.asarray(img.convert("RGB"), dtype=int)
-
-
-def screenshot(chromium: str, page: Path, shot: Path, virtual_ms: int) -> np.ndarray:
-    """Open ``page`` in headless Chromium, let ``virtual_ms`` of page time pass, screenshot."""
-    cmd = [
-        chromium,
-        *CHROMIUM_FLAGS,
-        f"--virtual-time-budget={virtual_ms}",
-        f"--user-data-dir={shot.with_suffix('.profile')}",
-        f"--screenshot={shot}",
-        page.resolve().as_uri(),
-    ]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=CHROMIUM_TIMEOUT)
-    assert run.returncode == 0 and shot.is_file(), run.stderr[-2000:]
-    return png_pixels(shot)
-
-
-def test_exported_page_draws_and_plays_in_headless_chromium(exported: Path, tmp_path: Path) -> None:
-    chromium = shutil.which("chromium")
-    if chromium is None:
-        if os.environ.get("CI"):
-            pytest.fail("chromium is not installed (CI must run the browser test)")
-        pytest.skip("chromium is not installed")
+def test_exported_page_draws_and_plays_in_headless_chromium(
+    exported: Path, tmp_path: Path, screenshot
+) -> None:
     # the animation (1.9 s, played once) has ended after 8 s of virtual time
-    px = screenshot(chromium, exported, tmp_path / "end.png", END_VIRTUAL_MS)
+    px = screenshot(exported, tmp_path / "end.png", END_VIRTUAL_MS)
     assert px.shape == (600, 800, 3)
     r, g, b = px[..., 0], px[..., 1], px[..., 2]
     payload = (r > 150) & (g < 90) & (b > 120)  # payload magenta (208, 28, 180)
@@ -472,7 +431,7 @@ def test_exported_page_draws_and_plays_in_headless_chromium(exported: Path, tmp_
     }
     # just after loading (some page time has passed: ~0.3 s of the motion), the payload
     # is near the start of its path
-    early = screenshot(chromium, exported, tmp_path / "start.png", START_VIRTUAL_MS)
+    early = screenshot(exported, tmp_path / "start.png", START_VIRTUAL_MS)
     e_payload = (early[..., 0] > 150) & (early[..., 1] < 90) & (early[..., 2] > 120)
     stats["start_payload"] = int(np.sum(e_payload))
     # the tool runs +x, left to right as the camera looks from -y
