@@ -30,24 +30,11 @@ from maxload.search.probe import (
     evaluate_probe,
 )
 from maxload.search.resume import solution_from_mesh
+from support.fakes import fake_result
 
 #: The retries without the payload steps that come before the multi-arc one
 #: (tests/search/test_payload_steps.py): the multi-arc retry's place among the rest.
 RETRIES = tuple(r for r in RETRY_STRATEGIES if r != PAYLOAD_STEPS)
-
-
-def _result(success: bool, payload: float = 1.0):
-    return SimpleNamespace(
-        success=success,
-        payload=payload,
-        final_time=1.0,
-        message="fake",
-        final_error=0.0,
-        cost=1.0,
-        nodes=10,
-        iterations=1,
-        attempts=[{}],
-    )
 
 
 @pytest.fixture
@@ -57,13 +44,13 @@ def fake(monkeypatch):
 
     def single(task, payload, guess=None, *, final_time=None, continuation=True, strategy=""):
         state.calls.append(("single", strategy))
-        r = _result(strategy in state.single_ok | state.unverified, payload)
+        r = fake_result(strategy in state.single_ok | state.unverified, payload)
         r.unverified = strategy in state.unverified
         return r
 
     def multi(task, payload, guess, **kwargs):
         state.calls.append(("multi", guess))
-        return _result(state.multi_ok, payload)
+        return fake_result(state.multi_ok, payload)
 
     def check(task, payload, sol, final_time):
         if getattr(sol, "unverified", False):
@@ -74,7 +61,7 @@ def fake(monkeypatch):
     monkeypatch.setattr(probe_module, "solve_multiarc", multi)
     monkeypatch.setattr(probe_module, "check_solution", check)
     monkeypatch.setattr(probe_module, "infeasibility_proof", lambda *a, **k: "")
-    monkeypatch.setattr(probe_module, "direct_guess", lambda *a: _result(True))
+    monkeypatch.setattr(probe_module, "direct_guess", lambda *a: fake_result(True))
     return state
 
 
@@ -86,7 +73,7 @@ def _task(base_constraint: str = "post-check", base: bool = False):
 
 
 def test_multi_arc_comes_right_after_a_failed_warm_start_from_the_best(fake) -> None:
-    best = _result(True, 0.9)
+    best = fake_result(True, 0.9)
     p, _sol, _ver = evaluate_probe(_task(), 1.0, best, retries=RETRIES)
     assert RETRY_STRATEGIES[:2] == (PAYLOAD_STEPS, MULTI_ARC)
     assert p.feasible
@@ -97,19 +84,19 @@ def test_multi_arc_comes_right_after_a_failed_warm_start_from_the_best(fake) -> 
 
 def test_no_multi_arc_when_the_warm_start_succeeds(fake) -> None:
     fake.single_ok = {"warm start"}
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, fake_result(True, 0.9), retries=RETRIES)
     assert p.feasible and fake.calls == [("single", "warm start")]
 
 
 def test_no_multi_arc_in_the_plain_rule(fake) -> None:
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=())
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, fake_result(True, 0.9), retries=())
     assert not p.feasible and fake.calls == [("single", "warm start")]
 
 
 def test_a_failed_multi_arc_goes_on_to_the_single_arc_retries(fake) -> None:
     fake.multi_ok = False
     fake.single_ok = {"smoothed saturation"}
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, fake_result(True, 0.9), retries=RETRIES)
     assert p.feasible
     assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "smoothed saturation"]
 
@@ -125,7 +112,7 @@ def test_an_unverified_multi_arc_solution_is_refined_next(fake, monkeypatch) -> 
         return r
 
     monkeypatch.setattr(probe_module, "solve_multiarc", unverified)
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.9), retries=RETRIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, fake_result(True, 0.9), retries=RETRIES)
     assert p.feasible
     assert [a["strategy"] for a in p.attempts] == ["warm start", MULTI_ARC, "fine mesh"]
 
@@ -133,9 +120,9 @@ def test_an_unverified_multi_arc_solution_is_refined_next(fake, monkeypatch) -> 
 @pytest.mark.parametrize(
     ("task", "guess", "final_time"),
     [
-        (_task("pmp", base=True), _result(True, 0.9), None),  # base bound inside the PMP
+        (_task("pmp", base=True), fake_result(True, 0.9), None),  # base bound inside the PMP
         (_task(), None, None),  # cold start: no best solution
-        (_task(), _result(True, 0.9), 2.0),  # another t_f (minimum-time search)
+        (_task(), fake_result(True, 0.9), 2.0),  # another t_f (minimum-time search)
     ],
 )
 def test_no_multi_arc_where_it_does_not_apply(fake, task, guess, final_time) -> None:
@@ -173,7 +160,7 @@ def test_a_scout_refines_a_verification_failure_and_retries_nothing_else(fake, u
     p, _sol, _ver = evaluate_probe(
         _task(),
         1.0,
-        _result(True, 0.9),
+        fake_result(True, 0.9),
         retries=("fine mesh",),
         direct=direct,
         first="direct guess",

@@ -27,20 +27,7 @@ from maxload.search.probe import (
     payload_steps,
     payload_steps_apply,
 )
-
-
-def _result(success: bool, payload: float | None):
-    return SimpleNamespace(
-        success=success,
-        payload=payload,
-        final_time=1.0,
-        message="fake",
-        final_error=0.0,
-        cost=1.0,
-        nodes=10,
-        iterations=1,
-        attempts=[{}],
-    )
+from support.fakes import fake_result
 
 
 @pytest.fixture
@@ -51,7 +38,7 @@ def reach(monkeypatch):
     def single(task, payload, guess=None, *, final_time=None, continuation=True, strategy=""):
         state.calls.append(round(float(payload), 6))
         ok = guess is not None and abs(payload - guess.payload) <= state.reach + 1e-12
-        return _result(ok, payload)
+        return fake_result(ok, payload)
 
     def check(task, payload, sol, final_time):
         if sol.success and state.unverified:
@@ -59,7 +46,7 @@ def reach(monkeypatch):
         return (FEASIBLE if sol.success else NOT_CONVERGED), "fake", None, None
 
     monkeypatch.setattr(probe_module, "solve_tpbvp", single)
-    monkeypatch.setattr(probe_module, "solve_multiarc", lambda *a, **k: _result(False, a[1]))
+    monkeypatch.setattr(probe_module, "solve_multiarc", lambda *a, **k: fake_result(False, a[1]))
     monkeypatch.setattr(probe_module, "check_solution", check)
     monkeypatch.setattr(probe_module, "infeasibility_proof", lambda *a, **k: "")
     return state
@@ -74,7 +61,7 @@ def test_the_payload_steps_come_first_among_the_retries():
 
 
 def test_a_failed_step_is_halved_and_the_walk_goes_on_from_each_converged_step(reach):
-    sol, tried = payload_steps(_task(), 1.0, _result(True, 0.0))
+    sol, tried = payload_steps(_task(), 1.0, fake_result(True, 0.0))
     assert sol.success and sol.payload == 1.0
     # 0.5 is out of reach (0.3), its half 0.25 is not, then steps of 0.25 to the end
     assert tried == [0.5, 0.25, 0.5, 0.75, 1.0]
@@ -82,12 +69,12 @@ def test_a_failed_step_is_halved_and_the_walk_goes_on_from_each_converged_step(r
 
 def test_the_walk_stops_at_a_quarter_of_the_way(reach):
     reach.reach = 0.1
-    sol, tried = payload_steps(_task(), 1.0, _result(True, 0.0))
+    sol, tried = payload_steps(_task(), 1.0, fake_result(True, 0.0))
     assert not sol.success and tried == [0.5, 0.25]
 
 
 def test_a_probe_rescued_by_the_steps_records_them(reach):
-    p, sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.5), retries=RETRY_STRATEGIES)
+    p, sol, _ver = evaluate_probe(_task(), 1.0, fake_result(True, 0.5), retries=RETRY_STRATEGIES)
     assert p.feasible and sol.payload == 1.0
     assert [a["strategy"] for a in p.attempts] == ["warm start", PAYLOAD_STEPS]
     assert p.attempts[1]["payloads"] == [0.75, 1.0]
@@ -97,7 +84,7 @@ def test_a_probe_rescued_by_the_steps_records_them(reach):
 
 def test_failed_steps_go_on_to_the_other_retries(reach):
     reach.reach = 0.01
-    p, _sol, _ver = evaluate_probe(_task(), 1.0, _result(True, 0.5), retries=RETRY_STRATEGIES)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, fake_result(True, 0.5), retries=RETRY_STRATEGIES)
     assert not p.feasible
     assert [a["strategy"] for a in p.attempts][:3] == ["warm start", PAYLOAD_STEPS, MULTI_ARC]
 
@@ -105,11 +92,11 @@ def test_failed_steps_go_on_to_the_other_retries(reach):
 @pytest.mark.parametrize(
     ("guess", "payload", "final_time", "applies"),
     [
-        (_result(True, 0.5), 1.0, None, True),
+        (fake_result(True, 0.5), 1.0, None, True),
         (None, 1.0, None, False),  # a cold start: nothing to step from
-        (_result(False, 0.5), 1.0, None, False),  # not converged
-        (_result(True, 1.5), 1.0, None, False),  # from above: the search steps up
-        (_result(True, 0.5), 1.0, 2.0, False),  # another t_f: the minimum-time search
+        (fake_result(False, 0.5), 1.0, None, False),  # not converged
+        (fake_result(True, 1.5), 1.0, None, False),  # from above: the search steps up
+        (fake_result(True, 0.5), 1.0, 2.0, False),  # another t_f: the minimum-time search
     ],
 )
 def test_where_the_steps_apply(guess, payload, final_time, applies):
@@ -118,7 +105,7 @@ def test_where_the_steps_apply(guess, payload, final_time, applies):
 
 def test_no_steps_after_a_verification_failure(reach):
     reach.unverified = True  # converges, fails the replay: refined on a finer mesh instead
-    p, _sol, _ver = evaluate_probe(_task(), 0.6, _result(True, 0.5), retries=RETRY_STRATEGIES)
+    p, _sol, _ver = evaluate_probe(_task(), 0.6, fake_result(True, 0.5), retries=RETRY_STRATEGIES)
     assert PAYLOAD_STEPS not in [a["strategy"] for a in p.attempts]
 
 
