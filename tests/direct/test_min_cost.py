@@ -14,6 +14,8 @@ Tolerances, each with its reason:
 
 from __future__ import annotations
 
+from importlib import resources
+
 import numpy as np
 import pytest
 
@@ -21,6 +23,7 @@ import maxload
 from maxload.direct import MinCostResult, solve_min_cost
 from maxload.direct.transcription import DirectTranscription
 from maxload.errors import InvalidValueError
+from maxload.task import task_from_toml
 
 PAYLOAD = 10.0
 #: NLP's J against the TPBVP's [1].
@@ -31,6 +34,10 @@ COSTATE_RTOL_50 = 5e-2
 COSTATE_ORDER_FACTOR = 1.6
 #: Gradient and Hessian against central differences [1].
 DERIVATIVE_RTOL = 1e-5
+#: The single link's speed limit in the penalty tests, below the free motion's peak [rad/s].
+TIGHT_SPEED = 2.0
+#: Peak speed of the single link's minimum-energy quarter turn in 1 s, 1.5 Δθ / T [rad/s].
+CUBIC_PEAK = 1.5 * (np.pi / 2) / 1.0
 
 
 @pytest.fixture(scope="module")
@@ -82,11 +89,51 @@ def test_summary_has_cost(min_cost) -> None:
     assert s["cost"] == pytest.approx(min_cost[50].cost)
 
 
+def _penalty_task() -> maxload.Task:
+    """The single link with its speed limited to 2 rad/s and the TPBVP's barrier on it."""
+    text = resources.files("maxload.tasks").joinpath("single-link.toml").read_text("utf-8")
+    limits = f'[limits]\nindirect = "penalty"\nvelocity = {{ joint1 = {TIGHT_SPEED} }}\n'
+    return task_from_toml(text + "\n" + limits, source="single-link-penalty")
+
+
 def test_derivatives_against_differences(case1) -> None:
-    prob = DirectTranscription(case1, 5, objective="cost", payload=PAYLOAD)
+    _check_derivatives(case1, PAYLOAD)
+
+
+def test_derivatives_with_the_limit_penalty() -> None:
+    task = _penalty_task()
+    prob = DirectTranscription(task, 5, objective="cost", payload=0.5)
+    assert prob.limit_penalty is not None
+    w = prob.initial_guess()
+    # the quintic's peak speed (2.9 rad/s) is beyond the barrier's start: the term is live
+    assert prob.penalty_cost(w) > 0.0
+    _check_derivatives(task, 0.5)
+
+
+def test_penalty_min_cost_is_the_tpbvps_problem() -> None:
+    """With the barrier in its objective the NLP stands for the TPBVP that has it."""
+    task = _penalty_task()
+    sol = maxload.solve_tpbvp(task, 0.5)
+    assert sol.success
+    # second order in h with the barrier too: 1.0e-3 at 100 nodes, 2.5e-4 at 200
+    r = solve_min_cost(task, 0.5, nodes=200)
+    assert r.success
+    assert r.cost == pytest.approx(sol.cost, rel=COST_RTOL)  # Eq. 26's J alone, both
+    peak = float(np.max(np.abs(r.v)))
+    assert peak == pytest.approx(float(np.max(np.abs(sol.v))), abs=0.01)
+    assert peak < CUBIC_PEAK - 0.3  # the barrier holds it well below the free motion's peak
+    plain = solve_min_cost(maxload.load_task("single-link"), 0.5, nodes=200)
+    assert float(np.max(np.abs(plain.v))) == pytest.approx(CUBIC_PEAK, abs=0.01)
+    assert plain.cost < r.cost * (1.0 - 0.1)  # the free motion is cheaper by far (15 %)
+    guessed = maxload.solve_tpbvp(task, 0.5, r, strategy="direct guess")
+    assert guessed.success
+
+
+def _check_derivatives(task: maxload.Task, payload: float) -> None:
+    prob = DirectTranscription(task, 5, objective="cost", payload=payload)
     rng = np.random.default_rng(0)
     w = prob.initial_guess() + 0.1 * rng.standard_normal(prob.n_w)
-    w[0] = PAYLOAD
+    w[0] = payload
     f, g = prob.objective_gradient(w)
     assert f == pytest.approx(prob.objective_value(w), rel=1e-12)
     step = 1e-6

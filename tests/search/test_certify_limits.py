@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import pytest
 
 from maxload.model.joint_limits import LimitViolation
-from maxload.search.payload import _certify
+from maxload.search.certify import certify_search as _certify
 from maxload.search.proofs import describe_limits_left, limits_only_the_nlp_keeps
 
 

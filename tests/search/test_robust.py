@@ -114,7 +114,10 @@ def test_every_attempt_is_logged(strong_robust: maxload.PayloadResult) -> None:
     history = strong_robust.history
     assert {p.outcome for p in history} <= OUTCOMES
     for p in history:
-        assert p.attempts and all(ATTEMPT_KEYS <= set(a) for a in p.attempts)
+        if not p.attempts:  # above the direct limit's proof bound: proved, not solved
+            assert p.outcome == INFEASIBLE and p.proof and p.nodes == 0
+            continue
+        assert all(ATTEMPT_KEYS <= set(a) for a in p.attempts)
         assert p.attempts[0]["strategy"] in ("warm start", "cold start")
         assert all(a["strategy"] in (*PROBE_STRATEGIES, "cold start") for a in p.attempts)
         assert p.time >= sum(a["time"] for a in p.attempts) - 1e-9

@@ -129,7 +129,28 @@ class CostObjective:
             u = self.inverse_dynamics(w)[:, self._arm_v_idx]
             phi = torque_smoothness(u.T, self.k1[: self.m], self.smoothing)
             return -float(w[0]) * (1.0 - self.torque_smoothing * phi)
-        return self.cost(w) * self.cost_scale
+        return (self.cost(w) + self.penalty_cost(w)) * self.cost_scale
+
+    def penalty_cost(self, w: np.ndarray) -> float:
+        """∫ P dt [cost units] of the joint-limit penalty by the scheme's quadrature (0: none).
+
+        P is the barrier the TPBVP adds to L under ``[limits] indirect = "penalty"``
+        (:class:`~maxload.indirect.limits.LimitPenalty`); ``"cost"`` only.
+        """
+        if self.limit_penalty is None:
+            return 0.0
+        w = np.asarray(w, dtype=float).ravel()
+        return float(self.quadrature @ self.limit_penalty.cost(w[self.iq].T, w[self.iv].T))
+
+    def penalty_hessian(self, w: np.ndarray, lam_f: float) -> tuple[np.ndarray, np.ndarray]:
+        """λ_f ω_j s⁻¹ times the diagonals of ∂²P/∂q² and ∂²P/∂v², each (P, m) (zeros: none)."""
+        m, P = self.m, self.P
+        if self.limit_penalty is None or float(lam_f) == 0.0:
+            return np.zeros((P, m)), np.zeros((P, m))
+        w = np.asarray(w, dtype=float).ravel()
+        hq, hv = self.limit_penalty.hessian(w[self.iq].T, w[self.iv].T)  # (m, P)
+        wq = float(lam_f) * self.cost_scale * self.quadrature
+        return (wq * hq).T, (wq * hv).T
 
     def smoothing_terms(self, w: np.ndarray) -> SmoothingTerms:
         """Φ and its first derivatives at w (the RNEA derivatives of :meth:`derivatives_at`)."""
@@ -216,8 +237,9 @@ class CostObjective:
 
         For ``"payload"``: ∂/∂m_p = −1 + ε (Φ + m_p ∂Φ/∂m_p), ∂/∂z_j = ε m_p ∂Φ/∂z_j
         (:meth:`smoothing_terms`; −1 and 0 without smoothing).
-        For ``"cost"``: per point j with weight ω_j, ∂/∂z_j = ω_j ([W₁ q; W₂ v; 0] +
-        Dᵀ R u) with D = [∂u/∂q, ∂u/∂v, M] the arm rows of the RNEA derivatives, and
+        For ``"cost"``: per point j with weight ω_j, ∂/∂z_j = ω_j ([W₁ q + ∂P/∂q;
+        W₂ v + ∂P/∂v; 0] + Dᵀ R u) with D = [∂u/∂q, ∂u/∂v, M] the arm rows of the RNEA
+        derivatives and P the joint-limit penalty (when the task has one), and
         ∂/∂m_p = Σ ω_j (u₁ − u₀)ᵀ R u (m_p is fixed; given for completeness); all × s⁻¹.
         """
         w = np.asarray(w, dtype=float).ravel()
@@ -261,6 +283,11 @@ class CostObjective:
             + np.einsum("pi,ij,pj->p", v, self.W2, v)
             + np.einsum("pi,pi->p", u, Ru)
         )
+        if self.limit_penalty is not None:  # the TPBVP's barrier on the joint limits
+            gq, gv = self.limit_penalty.gradient(q.T, v.T)  # (m, P)
+            grad[self.iq] += wq[:, None] * gq.T
+            grad[self.iv] += wq[:, None] * gv.T
+            L = L + self.limit_penalty.cost(q.T, v.T)
         return float(wq @ L), grad
 
 

@@ -59,7 +59,10 @@ under the same collocation, boundary states and bounds, by the quadrature of the
 (trapezoidal: weights h/2, h, …, h, h/2 at the nodes; Hermite–Simpson: Simpson's
 h/6, 4h/6, h/6 per interval at node, midpoint, node).  The NLP sees J / s with
 ``s = mean(diag R)``, the scaling of :mod:`maxload.indirect.pmp`, so its multipliers are of
-the order of the scaled costates (see :mod:`maxload.direct.min_cost`).
+the order of the scaled costates (see :mod:`maxload.direct.min_cost`).  Under
+``[limits] indirect = "penalty"`` the TPBVP's L holds the joint-limit barrier P
+(:mod:`maxload.indirect.limits`), and so does the ``"cost"`` objective: J + ∫P, the
+problem the TPBVP solves (:meth:`CostObjective.penalty_cost`; the reported J is Eq. 26's alone).
 
 The NLP is solved by :mod:`maxload.direct.solve` (IPOPT through CasADi).
 """
@@ -76,6 +79,7 @@ from maxload.direct.objective import SMOOTHING_KINDS, CostObjective
 from maxload.direct.structure import Structure
 from maxload.direct.warm_start import transcription_guess
 from maxload.errors import InvalidValueError
+from maxload.indirect.limits import task_penalty
 from maxload.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -241,6 +245,8 @@ class DirectTranscription(CostObjective, Structure):
         if joint_limits is None and objective == "cost":
             joint_limits = False
         self.limits = joint_limit_bounds(task, joint_limits)
+        # "cost" under [limits] indirect = "penalty": the TPBVP's barrier joins J
+        self.limit_penalty = task_penalty(task) if objective == "cost" else None
         for idx, lo, up in ((self.iq, *self.limits.position), (self.iv, *self.limits.velocity)):
             self.lbw[idx[1:-1]] = lo
             self.ubw[idx[1:-1]] = up
@@ -512,6 +518,10 @@ class DirectTranscription(CostObjective, Structure):
             mu = mu + np.hstack([mu_s, np.zeros((P, n_c - m))])
             out[:, : 3 * m] = s_cross
             out[:, 3 * m :] = s_diag[:, self._hb_i, self._hb_j]
+        if cost and self.limit_penalty is not None:  # the barrier's diagonal, every point
+            hq, hv = self.penalty_hessian(w, float(lam_f))
+            diag = np.flatnonzero(self._hb_i == self._hb_j)[: 2 * m]  # q then v diagonals
+            out[:, 3 * m + diag] += np.hstack([hq, hv])
         active = np.flatnonzero(np.any(mu, axis=1))
         n_a = active.size
         if n_a == 0:

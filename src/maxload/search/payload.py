@@ -20,7 +20,10 @@ the resumed search.  A stale failure tried again from a new best more than 2e
 below it gets only the direct guess: when it fails again the loop bisects
 between the two, and the payload is confirmed later from a closer best (on the
 real arms a step the retries did not bridge in minutes is bridged by two
-warm-started steps half its size: BENCHMARKS.md).  A failure
+warm-started steps half its size: BENCHMARKS.md).  Once the direct limit is known, a
+probe above its proof bound is infeasible by proof without solving, and a probe
+above the direct NLP's own maximum (below the bound) gets the warm start alone, with
+no retries: its failure only bounds the bracket where the certificate does not look.  A failure
 farther up is tried once more from the direct guess
 (:func:`~maxload.search.probe.direct_guess`) and otherwise halves the jump, as
 in Fig. 1; when it ends up bounding the bracket it is confirmed from the best
@@ -62,12 +65,12 @@ from maxload.direct.optima import check_starts
 from maxload.errors import InvalidValueError
 from maxload.search.bracket import (
     BRACKETINGS,
-    GRID_DECIMALS,
     Evaluation,
     Fig1Bracket,
     grid_step,
     resolve_bracketing,
 )
+from maxload.search.certify import CERTIFY_GAP, certify_search
 from maxload.search.direct_start import GRID_TOLERANCE, default_direct_starts, direct_bracket
 from maxload.search.min_time import min_time
 from maxload.search.outcomes import (
@@ -97,25 +100,16 @@ from maxload.search.proofs import (
     DIRECT_PROOF_MARGIN,
     DirectLimit,
     base_bound_ratio,
-    describe_limits_left,
     diagnose,
     infeasibility_proof,
-    limits_only_the_nlp_keeps,
     static_proof,
     static_shortfalls,
-    stiffness_note,
 )
 from maxload.search.resume import mesh_matches, solution_from_mesh
 from maxload.task import Task
 
 log = logging.getLogger(__name__)
 
-#: certify: a direct limit more than this fraction above the indirect result resumes the
-#: search and is reported as a gap [1].
-CERTIFY_GAP = 0.02
-#: certify: the resumed bisection between the indirect result and the direct limit ends
-#: when its bracket is at most this many accuracies e wide [1].
-CERTIFY_WIDTH = 0.25
 #: Probes closer than this many accuracies e above the best get the retries [1].
 NEAR_JUMPS = 2.0
 #: Decimals of a payload in the keys of replayed probes.
@@ -187,6 +181,21 @@ class _Prober:
         log.info("probe m_p = %.4g kg: %s without solving", mp, p.outcome)
         return p
 
+    def _beyond_bound(self, mp: float) -> bool:
+        """Whether ``mp`` [kg] is above the direct limit's proof bound (the robust search)."""
+        d = self.direct
+        return self.robust and d is not None and d.result is not None and mp > d.bound
+
+    def _above_direct(self, mp: float, resumed: bool) -> bool:
+        """Whether ``mp`` [kg] is above the direct NLP's own maximum, outside certification.
+
+        Such a probe gets no retries: its failure only bounds the bracket above the
+        limit the certificate compares with (UR5: the retries of one probe 0.06 kg above
+        it took 140 s, half the search, and failed).
+        """
+        d = self.direct
+        return not resumed and d is not None and d.result is not None and mp > d.payload
+
     def evaluate(
         self,
         mp: float,
@@ -208,7 +217,7 @@ class _Prober:
         key = (round(mp, REPLAY_DECIMALS), None if b.best is None else float(b.best))
         if key in self.done and not resumed:
             return self.done[key], None, None
-        if first == "proof":
+        if first == "proof" or self._beyond_bound(mp):
             return self._proof_probe(mp), None, None
         if b.best is not None and b.solution is None:
             self.recompute_best()  # after a replay
@@ -222,7 +231,8 @@ class _Prober:
             or (confirm and gap <= NEAR_JUMPS * b.accuracy + GRID_TOLERANCE)
             or resumed
         )
-        if scout:  # a verification failure refined, nothing else (evaluate_probe's single)
+        if scout or self._above_direct(mp, resumed):
+            # a verification failure refined, nothing else (evaluate_probe's single)
             retries: tuple[str, ...] = tuple(r for r in self.strategies if r == "fine mesh")
         elif near:
             retries = self.strategies
@@ -408,7 +418,7 @@ def max_payload(
         prober.recompute_best()
     cert: dict = {}
     if certify and status == SearchStatus.FOUND:
-        cert = _certify(direct, bracket, prober)
+        cert = certify_search(direct, bracket, prober)
     best, f = bracket.bracket
     if status == SearchStatus.FOUND:
         msg = f"maximum payload {best:.4g} kg (bracket width {f - best:.3g} kg" + (
@@ -440,119 +450,6 @@ def max_payload(
         rule=rule,
         **{**direct_fields(), **cert},
     )
-
-
-def _certify(direct: DirectLimit, bracket: Fig1Bracket, prober: _Prober) -> dict:
-    """Compare with the direct method, resume upward from it, and explain what gap is left."""
-    probes = bracket.history
-    e = bracket.accuracy
-    indirect = bracket.best
-    d = direct.update(bracket.solution)
-    if d is None:
-        return {
-            "certified": False,
-            "gap_cause": "direct method failed",
-            "gap_message": "not certified: the direct method did not converge",
-        }
-    resumed_from = len(probes)
-    if direct.payload > indirect * (1.0 + CERTIFY_GAP) or direct.payload - indirect > e:
-        log.info(
-            "certify: direct %.4g kg > indirect %.4g kg; resuming from the direct solution",
-            direct.payload,
-            indirect,
-        )
-        # bisection between the indirect result and the direct limit, from the top down:
-        # each probe warm-started from the best TPBVP solution, then from the direct one
-        lo, hi = indirect, direct.payload
-        trial = round(hi - 0.5 * e, GRID_DECIMALS)
-        while trial > lo and hi - lo > CERTIFY_WIDTH * e:
-            if prober.at(trial, resumed=True):
-                lo = trial
-            else:
-                hi = trial
-            trial = round(0.5 * (lo + hi), GRID_DECIMALS)
-    payload = bracket.best
-    gap = float(direct.payload - payload)
-    rel = gap / payload
-    out = {
-        "direct_payload": direct.payload,
-        "direct": direct.result,
-        "direct_starts": direct.starts,
-        "direct_spread": direct.spread,
-        "gap": gap,
-        "gap_relative": rel,
-    }
-    left = limits_only_the_nlp_keeps(bracket.verification, direct.result)
-    if rel <= CERTIFY_GAP and left:
-        out.update(
-            certified=False,
-            gap_cause="joint limits",
-            gap_message=(
-                f"not certified: within {100 * CERTIFY_GAP:g} % ({100 * rel:+.2f} %) of "
-                f"{direct.claim}, {direct.payload:.4g} kg, but that NLP keeps the URDF's joint "
-                f"limits and this TPBVP answer leaves them ({describe_limits_left(left)}): "
-                'the two answer different problems ([limits] indirect = "penalty" brings '
-                "the TPBVP's closer)"
-            ),
-        )
-        return out
-    if rel <= CERTIFY_GAP:
-        gained = (
-            f" (the resumed search gained {payload - indirect:.3g} kg)"
-            if payload > indirect
-            else ""
-        )
-        out.update(
-            certified=True,
-            gap_cause=None,
-            gap_message=(
-                f"certified: within {100 * CERTIFY_GAP:g} % ({100 * rel:+.2f} %) of "
-                f"{direct.claim}, {direct.payload:.4g} kg{gained}"
-            ),
-        )
-        return out
-    above = [
-        p
-        for p in probes
-        if not p.feasible and payload < p.value <= direct.bound and p.outcome != INFEASIBLE
-    ]
-    outcomes = {p.outcome for p in above}
-    resumed = len(probes) - resumed_from
-    if above and outcomes == {BASE_OVER}:
-        cause = "base drive"
-        text = (
-            f"gap {gap:.3g} kg ({100 * rel:.1f} %) to the direct limit {direct.payload:.4g} kg: "
-            f"every probe above {payload:.4g} kg ({len(above)}, {resumed} of them resumed from "
-            "the direct solution) converged and failed only the base-drive check. "
-        )
-        if direct.task.solver.base_constraint == "pmp":
-            text += (
-                "The base bound is a constraint of the TPBVP, but along these motions some "
-                "states admit no torque that keeps the base force within it"
-            )
-        else:
-            text += (
-                "The base drive is a path constraint of the direct NLP but only a post-check "
-                "of the TPBVP, whose penalty-optimal motion does not keep the base force "
-                "within its bound; more solver effort cannot close this gap"
-            )
-    elif above and outcomes <= set(UNPROVEN):
-        cause = "solver"
-        n_retries = sum(p.retries for p in above)
-        text = (
-            f"gap {gap:.3g} kg ({100 * rel:.1f} %) to the direct limit {direct.payload:.4g} kg: "
-            f"the TPBVP did not converge or verify above {payload:.4g} kg ({len(above)} probes, "
-            f"{n_retries} retries); the limit of the indirect method here is the solver's"
-        ) + stiffness_note(direct.task, bracket.solution)
-    else:
-        cause = "mixed"
-        counts = {o: sum(p.outcome == o for p in above) for o in sorted(outcomes)}
-        text = (
-            f"gap {gap:.3g} kg ({100 * rel:.1f} %) to the direct limit {direct.payload:.4g} kg; "
-            "probes above the result: " + ", ".join(f"{n} {o}" for o, n in counts.items())
-        )
-    out.update(certified=False, gap_cause=cause, gap_message="not certified: " + text)
-    return out
 
 
 # The names of the search, importable from here as before the split into modules.
