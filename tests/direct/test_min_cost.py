@@ -15,12 +15,15 @@ Tolerances, each with its reason:
 from __future__ import annotations
 
 from importlib import resources
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import maxload
-from maxload.direct import MinCostResult, solve_min_cost
+from maxload.direct import MinCostResult, solve_min_cost, solve_min_cost_guess
+from maxload.direct import min_cost as min_cost_module
+from maxload.direct.min_cost import GUESS_NODES_MAX, guess_nodes
 from maxload.direct.transcription import DirectTranscription
 from maxload.errors import InvalidValueError
 from maxload.task import task_from_toml
@@ -165,3 +168,33 @@ def test_bad_payload(case1) -> None:
         DirectTranscription(case1, 5, objective="cost", payload=-1.0)
     with pytest.raises(InvalidValueError, match="objective"):
         DirectTranscription(case1, 5, objective="energy")
+
+
+def test_guess_mesh_resolves_the_fastest_mode(case1, min_cost) -> None:
+    """The paper's arm keeps its 100 nodes; a UR5 with its rotor inertia gets more."""
+    assert guess_nodes(case1, PAYLOAD, min_cost[100]) == 100
+    ur5 = maxload.load_task("ur5-track-gravity")
+    coarse = solve_min_cost(ur5, 5.0)
+    assert coarse.success
+    n = guess_nodes(ur5, 5.0, coarse)
+    # λ·t_f ≈ 540 there (0.1 kg·m² on each joint, λ ≈ √(W₂/R)/I): about that many nodes
+    assert 400 <= n <= GUESS_NODES_MAX
+
+
+def test_the_fine_guess_is_warm_started_and_falls_back(monkeypatch, case1) -> None:
+    calls: list[tuple[int, object]] = []
+    outcome = {"fine": True}
+
+    def fake(task, payload, nodes=100, *, warm_start=None, **kwargs):
+        calls.append((nodes, warm_start))
+        ok = nodes == 100 or outcome["fine"]
+        return SimpleNamespace(success=ok, nodes=nodes, payload=payload)
+
+    monkeypatch.setattr(min_cost_module, "solve_min_cost", fake)
+    monkeypatch.setattr(min_cost_module, "guess_nodes", lambda task, payload, coarse: 300)
+    fine = solve_min_cost_guess(case1, 5.0)
+    assert fine.nodes == 300
+    assert [c[0] for c in calls] == [100, 300] and calls[1][1].nodes == 100
+    outcome["fine"] = False
+    calls.clear()
+    assert solve_min_cost_guess(case1, 5.0).nodes == 100  # the coarse one when the fine fails

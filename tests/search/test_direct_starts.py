@@ -20,7 +20,7 @@ import maxload
 import maxload.direct as direct_method
 from maxload.errors import InvalidValueError
 from maxload.search.direct_start import BASE_DRIVE_STARTS, default_direct_starts
-from maxload.search.probe import direct_guess
+from maxload.search.probe import MIN_COST_SOLVER, direct_guess
 from maxload.search.proofs import DirectLimit
 from maxload.task import with_base_constraint
 
@@ -49,7 +49,7 @@ def min_cost(monkeypatch):
         calls.append((payload, warm_start))
         return SimpleNamespace(success=True, payload=payload)
 
-    monkeypatch.setattr(direct_method, "solve_min_cost", fake)
+    monkeypatch.setattr(direct_method, MIN_COST_SOLVER, fake)
     return calls
 
 

@@ -7,13 +7,14 @@ Hermite–Simpson collocation (variables, constraints, derivatives);
 :mod:`~maxload.direct.nlp` re-exports both under the former module name;
 :mod:`~maxload.direct.warm_start` turns a direct solution into a TPBVP guess;
 :mod:`~maxload.direct.min_cost` minimises Eq. 26 at a fixed payload
-(:func:`~maxload.direct.min_cost.solve_min_cost`) and estimates the costates from the
-multipliers; :mod:`~maxload.direct.multistart` solves the maximum-payload NLP from k
-guesses (``max_payload_direct(task, starts=k)``, the record in
+(:func:`~maxload.direct.min_cost.solve_min_cost`; on a mesh that resolves the TPBVP's
+fastest mode, :func:`~maxload.direct.min_cost.solve_min_cost_guess`) and estimates the
+costates from the multipliers; :mod:`~maxload.direct.multistart` solves the
+maximum-payload NLP from k guesses (``max_payload_direct(task, starts=k)``, the record in
 :mod:`~maxload.direct.optima`).
 """
 
-from maxload.direct.min_cost import MinCostResult, solve_min_cost
+from maxload.direct.min_cost import MinCostResult, solve_min_cost, solve_min_cost_guess
 from maxload.direct.multistart import multistart_direct
 from maxload.direct.optima import LocalOptimum, MultistartRecord, direct_claim
 from maxload.direct.solve import DIRECT_TOLERANCE, HESSIANS, DirectResult, max_payload_direct
@@ -36,4 +37,5 @@ __all__ = [
     "max_payload_direct",
     "multistart_direct",
     "solve_min_cost",
+    "solve_min_cost_guess",
 ]

@@ -43,6 +43,7 @@ order, as the trapezoidal estimate), J within 9e-6 → 5e-8 relative (fourth ord
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
@@ -64,6 +65,11 @@ log = logging.getLogger(__name__)
 
 #: Mesh nodes of the min-cost NLP a cold TPBVP start builds its guess from.
 COLD_GUESS_NODES = DEFAULT_NODES
+#: Largest λ·h of a search probe's min-cost guess, λ the TPBVP's fastest mode [1]
+#: (:func:`guess_nodes`) ...
+GUESS_MODE_STEP = 1.0
+#: ... and the most nodes its mesh gets [nodes].
+GUESS_NODES_MAX = 800
 
 
 @dataclass(repr=False)
@@ -203,6 +209,48 @@ def solve_min_cost(
     return result
 
 
+def guess_nodes(task: Task, payload: float, coarse: MinCostResult) -> int:
+    """Uniform mesh nodes on which a min-cost guess resolves the TPBVP's fastest mode.
+
+    λ is the largest growth rate of the state–costate system along ``coarse``'s guess
+    (:func:`~maxload.indirect.mesh.fastest_mode`); its layers at t₀ and t_f are 1/λ
+    wide, and the costate estimate, first order in h, is a guess for them only where
+    λ h ≲ 1.  So ``ceil(λ t_f / GUESS_MODE_STEP) + 1`` nodes, at least ``coarse``'s, at
+    most :data:`GUESS_NODES_MAX`.  Measured λ·t_f: 98–195 on the paper's tasks (so their
+    100 nodes stay), 541 / 595 / 732 on the UR5, Panda and TIAGo tasks with their rotor
+    inertia; there the 100-node guess failed to converge the TPBVP at 97–99 % of the
+    direct limit where 300 or 600 nodes converged (BENCHMARKS.md).
+    """
+    from maxload.indirect.mesh import fastest_mode
+    from maxload.indirect.pmp import build_problem
+
+    problem = build_problem(task, float(payload))
+    t, y = coarse.tpbvp_guess(problem)
+    lam = fastest_mode(problem, t, y)
+    wanted = math.ceil(lam * float(task.final_time) / GUESS_MODE_STEP) + 1
+    return int(min(GUESS_NODES_MAX, max(int(coarse.nodes), wanted)))
+
+
+def solve_min_cost_guess(
+    task: Task, payload: float, warm_start: Trajectory | None = None
+) -> MinCostResult:
+    """The min-cost NLP at ``payload`` [kg] on a mesh that resolves the TPBVP's fastest mode.
+
+    First on :data:`~maxload.direct.transcription.DEFAULT_NODES` nodes (from
+    ``warm_start``), then, when :func:`guess_nodes` asks for more, again on that many,
+    warm-started from the first; the finer solution when it converged, else the first.
+    This is the guess a payload probe's ``"direct guess"`` starts the TPBVP from.
+    """
+    coarse = solve_min_cost(task, payload, warm_start=warm_start)
+    if not coarse.success:
+        return coarse
+    nodes = guess_nodes(task, payload, coarse)
+    if nodes <= coarse.nodes:
+        return coarse
+    fine = solve_min_cost(task, payload, nodes=nodes, warm_start=coarse)
+    return fine if fine.success else coarse
+
+
 def _cold_guess(task: Task, payload: float, final_time: float) -> tuple[MinCostResult | None, dict]:
     """The ``"min-cost direct"`` rung of a cold TPBVP start (:mod:`maxload.indirect.cold`)."""
     r = solve_min_cost(task, payload, nodes=COLD_GUESS_NODES, final_time=final_time)
@@ -220,4 +268,13 @@ def _cold_guess(task: Task, payload: float, final_time: float) -> tuple[MinCostR
 register_cold_guess("min-cost direct", _cold_guess)
 
 
-__all__ = ["COLD_GUESS_NODES", "MinCostResult", "costates_from_multipliers", "solve_min_cost"]
+__all__ = [
+    "COLD_GUESS_NODES",
+    "GUESS_MODE_STEP",
+    "GUESS_NODES_MAX",
+    "MinCostResult",
+    "costates_from_multipliers",
+    "guess_nodes",
+    "solve_min_cost",
+    "solve_min_cost_guess",
+]

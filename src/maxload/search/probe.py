@@ -95,7 +95,7 @@ FIRST_ATTEMPTS = ("warm start", DIRECT_GUESS)
 #: Status of an attempt that was not solved (the direct method had no guess).
 SKIPPED = "skipped"
 #: Name of the min-cost direct solver in :mod:`maxload.direct`, used when it exists.
-MIN_COST_SOLVER = "solve_min_cost"
+MIN_COST_SOLVER = "solve_min_cost_guess"
 #: A probe's retries stop once it has taken this many times the slowest feasible probe of
 #: the search so far (:func:`retry_budget`) [1] ...
 RETRY_BUDGET_FACTOR = 10.0
@@ -106,8 +106,9 @@ RETRY_BUDGET_MIN = 60.0
 def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     """The direct solution a probe's ``"direct guess"`` starts from, or None.
 
-    The min-cost direct NLP at ``payload`` (``maxload.direct.solve_min_cost``,
-    whose multipliers give costate estimates; started from the best local optimum of
+    The min-cost direct NLP at ``payload`` (``maxload.direct.solve_min_cost_guess``,
+    whose multipliers give costate estimates, on a mesh that resolves the TPBVP's
+    fastest mode; started from the best local optimum of
     a multistarted direct limit, :attr:`DirectLimit.guess_start`) when the package has it and the
     NLP and the TPBVP are the same problem: the task does not bound the base
     drive, or bounds it inside the TPBVP (``base_constraint = "pmp"``).  Under
