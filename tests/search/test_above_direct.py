@@ -2,8 +2,8 @@
 
 With a stand-in direct limit D = 10 kg (proof bound 10.5 kg) and a stand-in probe
 (no dynamics): a payload above the bound is infeasible by proof and is not solved; one
-between D and the bound gets the warm start and the mesh refinement of a verification
-failure, none of the other retries; one below D near the best gets every retry, and so
+between D and the bound gets the warm start alone (and the mesh refinement of a
+verification failure); one below D near the best gets every retry, and so
 does a payload above D in certification's resumed search.
 """
 
@@ -25,12 +25,12 @@ DIRECT, BOUND = 10.0, 10.5
 
 
 @pytest.fixture
-def calls(monkeypatch) -> list[tuple[float, tuple[str, ...]]]:
-    """Each probe solved: its payload and the retries it was allowed."""
-    made: list[tuple[float, tuple[str, ...]]] = []
+def calls(monkeypatch) -> list[tuple[float, tuple[str, ...], bool]]:
+    """Each probe solved: its payload, the retries it was allowed, and ``single``."""
+    made: list[tuple[float, tuple[str, ...], bool]] = []
 
-    def evaluate_probe(task, mp, warm, *, retries=(), **kwargs):
-        made.append((float(mp), tuple(retries)))
+    def evaluate_probe(task, mp, warm, *, retries=(), single=False, **kwargs):
+        made.append((float(mp), tuple(retries), bool(single)))
         probe = Probe(
             value=float(mp),
             feasible=True,
@@ -66,21 +66,21 @@ def test_above_the_proof_bound_is_proved_without_solving(calls) -> None:
 
 def test_above_the_direct_maximum_only_the_warm_start(calls) -> None:
     _prober().evaluate(10.125)
-    assert calls == [(10.125, ("fine mesh",))]
+    assert calls == [(10.125, ("fine mesh",), True)]  # refined only after a verification failure
 
 
 def test_below_the_direct_maximum_near_the_best_every_retry(calls) -> None:
     _prober(best=9.9).evaluate(9.95)
-    assert calls == [(9.95, RETRY_STRATEGIES)]
+    assert calls == [(9.95, RETRY_STRATEGIES, False)]
 
 
 def test_the_resumed_search_keeps_its_retries_above_the_direct_maximum(calls) -> None:
     _prober().evaluate(10.125, resumed=True)
-    assert calls == [(10.125, RETRY_STRATEGIES)]
+    assert calls == [(10.125, RETRY_STRATEGIES, False)]
 
 
 def test_without_a_direct_limit_nothing_changes(calls) -> None:
     prober = _prober()
     prober.direct = SimpleNamespace(result=None, payload=None, bound=float("inf"))
     prober.evaluate(10.125)  # less than 2e above the best: every retry, as before
-    assert calls == [(10.125, RETRY_STRATEGIES)]
+    assert calls == [(10.125, RETRY_STRATEGIES, False)]

@@ -216,10 +216,11 @@ def guess_nodes(task: Task, payload: float, coarse: MinCostResult) -> int:
     (:func:`~maxload.indirect.mesh.fastest_mode`); its layers at t₀ and t_f are 1/λ
     wide, and the costate estimate, first order in h, is a guess for them only where
     λ h ≲ 1.  So ``ceil(λ t_f / GUESS_MODE_STEP) + 1`` nodes, at least ``coarse``'s, at
-    most :data:`GUESS_NODES_MAX`.  Measured λ·t_f: 98–195 on the paper's tasks (so their
-    100 nodes stay), 541 / 595 / 732 on the UR5, Panda and TIAGo tasks with their rotor
-    inertia; there the 100-node guess failed to converge the TPBVP at 97–99 % of the
-    direct limit where 300 or 600 nodes converged (BENCHMARKS.md).
+    most :data:`GUESS_NODES_MAX`.  Measured: 100 nodes stay on Case 1 near its limit and on
+    the single link, 168 on ``wheeled-3link-strong`` at 30 kg; λ·t_f is 541 / 595 / 732 on
+    the UR5, Panda and TIAGo tasks with their rotor inertia, where the 100-node guess did
+    not converge the TPBVP at 97–99 % of the direct limit and 300 or 600 nodes did
+    (BENCHMARKS.md).
     """
     from maxload.indirect.mesh import fastest_mode
     from maxload.indirect.pmp import build_problem

@@ -231,8 +231,8 @@ class _Prober:
             or (confirm and gap <= NEAR_JUMPS * b.accuracy + GRID_TOLERANCE)
             or resumed
         )
-        if scout or self._above_direct(mp, resumed):
-            # a verification failure refined, nothing else (evaluate_probe's single)
+        single = scout or self._above_direct(mp, resumed)
+        if single:  # a verification failure refined, nothing else (evaluate_probe's single)
             retries: tuple[str, ...] = tuple(r for r in self.strategies if r == "fine mesh")
         elif near:
             retries = self.strategies
@@ -247,7 +247,7 @@ class _Prober:
             direct_first=resumed,
             prove=self.robust,
             first=first,
-            single=scout,
+            single=single,
             budget=retry_budget([q.time for q in b.history if q.feasible]),
         )
         log.info("probe m_p = %.4g kg: %s (%.2f s)", mp, p.outcome, p.time)
