@@ -63,7 +63,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: Mesh nodes of the min-cost NLP a cold TPBVP start builds its guess from.
+#: Mesh nodes of the first min-cost NLP a TPBVP guess is built from (cold starts and
+#: probes; :func:`solve_min_cost_guess` refines it when the TPBVP is stiff).
 COLD_GUESS_NODES = DEFAULT_NODES
 #: Largest λ·h of a search probe's min-cost guess, λ the TPBVP's fastest mode [1]
 #: (:func:`guess_nodes`) ...
@@ -233,16 +234,22 @@ def guess_nodes(task: Task, payload: float, coarse: MinCostResult) -> int:
 
 
 def solve_min_cost_guess(
-    task: Task, payload: float, warm_start: Trajectory | None = None
+    task: Task,
+    payload: float,
+    warm_start: Trajectory | None = None,
+    final_time: float | None = None,
 ) -> MinCostResult:
     """The min-cost NLP at ``payload`` [kg] on a mesh that resolves the TPBVP's fastest mode.
 
-    First on :data:`~maxload.direct.transcription.DEFAULT_NODES` nodes (from
-    ``warm_start``), then, when :func:`guess_nodes` asks for more, again on that many,
-    warm-started from the first; the finer solution when it converged, else the first.
-    This is the guess a payload probe's ``"direct guess"`` starts the TPBVP from.
+    First on :data:`COLD_GUESS_NODES` nodes (from ``warm_start``), then, when
+    :func:`guess_nodes` asks for more, again on that many, warm-started from the first;
+    the finer solution when it converged, else the first.  This is the guess a payload
+    probe's ``"direct guess"`` and a cold start's ``"min-cost direct"`` rung start the
+    TPBVP from.  ``final_time``: another t_f [s] (the task re-timed); None: the task's.
     """
-    coarse = solve_min_cost(task, payload, warm_start=warm_start)
+    if final_time is not None:
+        task = task_at(task, final_time)
+    coarse = solve_min_cost(task, payload, nodes=COLD_GUESS_NODES, warm_start=warm_start)
     if not coarse.success:
         return coarse
     nodes = guess_nodes(task, payload, coarse)
@@ -254,7 +261,7 @@ def solve_min_cost_guess(
 
 def _cold_guess(task: Task, payload: float, final_time: float) -> tuple[MinCostResult | None, dict]:
     """The ``"min-cost direct"`` rung of a cold TPBVP start (:mod:`maxload.indirect.cold`)."""
-    r = solve_min_cost(task, payload, nodes=COLD_GUESS_NODES, final_time=final_time)
+    r = solve_min_cost_guess(task, payload, final_time=final_time)
     record = {
         "status": int(r.status),
         "success": bool(r.success),
