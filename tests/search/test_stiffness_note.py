@@ -45,3 +45,14 @@ def test_small_r_is_stiff_and_the_clause_names_the_light_joint(case1_solution):
     assert match and float(match.group(1)) > STIFF_PRODUCT
     assert "[robot] armature" in note
     assert any(f"mostly {j}" in note for j in task.robot.arm_joints)
+
+
+def test_with_an_armature_stated_the_clause_does_not_ask_for_one(case1_solution):
+    task, sol = case1_solution
+    text = resources.files("maxload.tasks").joinpath("wheeled-2link.toml").read_text("utf-8")
+    doc = tomllib.loads(text)
+    doc["cost"]["R"] = [r * 1e-4 for r in doc["cost"]["R"]]
+    doc["robot"]["armature"] = 1e-3  # small against the links: still stiff
+    note = stiffness_note(task_from_dict(doc), sol)
+    assert "λ·t_f" in note and "[robot] armature" not in note
+    assert "rotor inertia the task states, up to 0.001 kg·m²" in note

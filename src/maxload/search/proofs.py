@@ -469,9 +469,17 @@ def stiffness_note(task: Task, sol: TPBVPResult | None) -> str:
         w, vec = np.linalg.eigh(block)
         if w[0] < lightest:
             lightest, joint = float(w[0]), robot.arm_joints[int(np.argmax(np.abs(vec[:, 0])))]
-    return (
+    text = (
         f"; the TPBVP is stiff here (fastest mode {lam:.3g} 1/s, λ·t_f = {product:.3g}): the "
-        f"arm's smallest inertia is {lightest:.3g} kg·m², mostly {joint}, against Eq. 26's "
-        "R; motors' reflected inertia, which URDF does not state, is the usual missing term "
+        f"arm's smallest inertia is {lightest:.3g} kg·m², mostly {joint}, against Eq. 26's R"
+    )
+    armature = np.asarray(robot.model.armature, dtype=float)[robot.arm_v]
+    if np.any(armature > 0.0):  # the usual missing term is there already
+        return text + (
+            f" (with the rotor inertia the task states, up to {np.max(armature):.3g} kg·m² "
+            "per joint: what is left is the ratio of W₂ to R)"
+        )
+    return text + (
+        "; motors' reflected inertia, which URDF does not state, is the usual missing term "
         "([robot] armature)"
     )
