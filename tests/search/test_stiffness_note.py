@@ -48,7 +48,7 @@ def test_small_r_is_stiff_and_the_clause_names_the_light_joint(case1_solution):
 
 
 def test_with_an_armature_stated_the_clause_does_not_ask_for_one(case1_solution):
-    task, sol = case1_solution
+    _task, sol = case1_solution
     text = resources.files("maxload.tasks").joinpath("wheeled-2link.toml").read_text("utf-8")
     doc = tomllib.loads(text)
     doc["cost"]["R"] = [r * 1e-4 for r in doc["cost"]["R"]]

@@ -1,8 +1,10 @@
 """The min-cost direct pre-solve: Eq. 26 minimised by collocation, costates from its multipliers.
 
 :func:`solve_min_cost` solves, at a *fixed* payload, the same regularised problem the
-TPBVP of :mod:`maxload.indirect` solves (Eq. 26's cost, the same dynamics, boundary
-states, DC-motor bounds and base-drive bound), by the transcription the maximum-payload
+TPBVP of :mod:`maxload.indirect` solves (Eq. 26's cost, with the joint-limit barrier P
+added to L under ``[limits] indirect = "penalty"`` as the TPBVP adds it, the same
+dynamics, boundary states, DC-motor bounds and base-drive bound; the costate mapping
+below holds with that L), by the transcription the maximum-payload
 NLP uses (:class:`~maxload.direct.transcription.DirectTranscription` with
 ``objective="cost"``).  Its states and the costates estimated from its multipliers
 seed solve_bvp (von Stryk and Bulirsch's DIRCOL → multiple shooting).
