@@ -120,3 +120,11 @@ def test_steps_on_case_1_reach_the_tpbvp_solution_at_that_payload():
     # one optimum, two paths to it: the same cost (Eq. 26) and final state
     assert stepped.cost == pytest.approx(direct.cost, rel=1e-3)
     assert np.allclose(stepped.raw.y[:, -1], direct.raw.y[:, -1], atol=1e-6)
+
+
+def test_a_direct_guess_attempt_records_its_nlp_mesh(reach, monkeypatch):
+    guess = SimpleNamespace(nodes=542, payload=1.0)
+    monkeypatch.setattr(probe_module, "direct_guess", lambda task, payload, direct: guess)
+    p, _sol, _ver = evaluate_probe(_task(), 1.0, None, first="direct guess", direct=object())
+    assert p.feasible and p.attempts[0]["strategy"] == "direct guess"
+    assert p.attempts[0]["guess_nodes"] == 542

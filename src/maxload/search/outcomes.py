@@ -146,7 +146,8 @@ class Probe:
     attempts : list of dict
         Every solve of the probe, the first warm (or cold) start and each retry:
         ``strategy``, ``status`` (the outcome of that attempt), ``nodes``, ``time``
-        [s], ``solve_bvp_calls``, ``message``.
+        [s], ``solve_bvp_calls``, ``message``; a ``"direct guess"`` also its NLP's
+        ``guess_nodes``, ``"payload steps"`` its ``payloads`` [kg].
     proof : str
         Why an ``"infeasible"`` probe is infeasible (empty otherwise).
     """

@@ -390,6 +390,8 @@ def evaluate_probe(
         )
         if steps is not None:
             attempts[-1]["payloads"] = steps
+        if strategy == DIRECT_GUESS and getattr(g, "nodes", None) is not None:
+            attempts[-1]["guess_nodes"] = int(g.nodes)  # the direct NLP's mesh
         return sol, outcome, msg, ver, ratio
 
     if first not in FIRST_ATTEMPTS:
