@@ -50,6 +50,7 @@ from PIL import Image
 from maxload.cli.main import main as maxload_main
 from maxload.results import load_result
 from maxload.show import plots
+from maxload.verification import FINAL_ERROR_TOLERANCE
 
 DEFAULT_TASKS = ("ur5-track-gravity", "panda-planar-gravity", "tiago-planar-gravity")
 #: Nodes of the direct method (the README's numbers are at 60).
@@ -140,7 +141,17 @@ def caption(result: Path, files: list[Path], seconds: float, geometry: str | Non
         )
     if ver is not None:
         verdict = "passed" if ver.passed else "FAILED"
-        lines.append(f"- open-loop replay: {verdict} (final error {ver.final_error:.3g})")
+        segments = int(ver.extra.get("segments") or 1)
+        if segments > 1:  # an open-loop unstable arm: judged in segments
+            unstable = ver.final_error > FINAL_ERROR_TOLERANCE
+            lines.append(
+                f"- open-loop replay: {verdict} in {segments} segments (largest segment end "
+                f"error {float(ver.extra['segment_error']):.3g}; from x₀ alone it ends "
+                f"{ver.final_error:.3g} away"
+                + (", beyond the tolerance: the arm is open-loop unstable)" if unstable else ")")
+            )
+        else:
+            lines.append(f"- open-loop replay: {verdict} (final error {ver.final_error:.3g})")
         left = ver.extra.get("joint_limits") or []
         if left:
             robot = saved.task().robot
