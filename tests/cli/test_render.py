@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import pytest
 
 from maxload.cli import render
 from maxload.results.summary import Summary
+from maxload.search.outcomes import NOT_CONVERGED
 from maxload.search.payload import max_payload
 from maxload.task import load_task
 
@@ -58,3 +60,27 @@ def test_cells():
     assert render.cell(None) == "-" and render.cell(float("nan")) == "-"
     assert render.cell(True) == "yes" and render.cell(1e-5) == "1.000e-05"
     assert render.cell(1.23456789) == "1.2346" and render.cell(float("inf")) == "inf"
+
+
+def test_the_bracket_row_says_what_its_upper_end_is(search, task):
+    """ "infeasible" only with a proof; otherwise what the last probe there found."""
+    summary = Summary.of_result(search, task)
+    upper = summary.bracket[1]
+    probes = [
+        dataclasses.replace(p, outcome=NOT_CONVERGED) if p.value == upper else p
+        for p in summary.probes
+    ]
+    assert any(p.value == upper for p in probes)
+
+    def row(proved: bool) -> str:
+        s = dataclasses.replace(
+            summary,
+            probes=probes,
+            search=dataclasses.replace(summary.search, bracket_proved=proved),
+        )
+        return next(
+            line for line in render.summary_table(s).splitlines() if line.startswith("bracket")
+        )
+
+    assert row(False).endswith(f"{render.cell(upper)} kg not converged")
+    assert row(True).endswith(f"{render.cell(upper)} kg infeasible (proved)")

@@ -194,8 +194,12 @@ def summary_table(summary: Summary) -> str:
         rows.append(("final time", f"{cell(summary.final_time)} s"))
     br, search, unit = summary.bracket, summary.search, summary.unit
     if br:
-        text = f"{cell(br[0])} {unit} feasible, {cell(br[1])} {unit} infeasible"
-        rows.append(("bracket", text + (" (proved)" if search and search.bracket_proved else "")))
+        if search and search.bracket_proved:
+            upper = "infeasible (proved)"
+        else:  # what the last probe there found: a failure is not a proof
+            there = [p for p in summary.probes if p.value == br[1]]
+            upper = str(there[-1].outcome) if there else "failed"
+        rows.append(("bracket", f"{cell(br[0])} {unit} feasible, {cell(br[1])} {unit} {upper}"))
     if summary.probes:
         text = f"{len(summary.probes)} ({cell(summary.timings.probes)} s)"
         if search:
