@@ -82,6 +82,11 @@ class DynamicsEvaluation:
         ``base_rows``: base rows of RNEA at zero arm acceleration.
     dfb_dq, dfb_dv : (N, n_base, m) or None
         ``base_rows`` with ``derivatives``: ∂F_b/∂q_nr and ∂F_b/∂v_nr at fixed u.
+    M : (N, m, m) or None [kg·m²]
+        M_nr,nr (symmetric), when it was computed or reused.
+    dtau_dq, dtau_dv : (N, m, m) or None
+        ``derivatives``: the arm block of ∂τ/∂q and ∂τ/∂v of RNEA at the actual
+        accelerations [N·m/rad, N·m·s/rad] (∂a/∂x = −Z ∂τ/∂x).
     """
 
     a: np.ndarray
@@ -94,6 +99,9 @@ class DynamicsEvaluation:
     tau0_base: np.ndarray | None = None
     dfb_dq: np.ndarray | None = None
     dfb_dv: np.ndarray | None = None
+    M: np.ndarray | None = None
+    dtau_dq: np.ndarray | None = None
+    dtau_dv: np.ndarray | None = None
 
 
 class ReducedDynamics:
@@ -150,6 +158,8 @@ class ReducedDynamics:
         )
         arm1 = self._sel1[3]
         self._block1 = (arm1, arm1) if isinstance(arm1, slice) else self._ix
+        self._model0: pin.Model | None = None  # gravity-free copy (mass_derivative)
+        self._data0: pin.Data | None = None
         self._cache_t: np.ndarray | None = None
         self._cache_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -228,12 +238,12 @@ class ReducedDynamics:
         # cost several times the Pinocchio calls themselves.
         base_v = self._base_v
         base_rows = base_rows and base_v.size > 0
-        M_ba = tau0_base = None
+        M_ba = tau0_base = Mnn = None
         if reuse is not None:
-            Z, tau0 = reuse.Z, reuse.tau0
+            Z, tau0, Mnn = reuse.Z, reuse.tau0, reuse.M
             M_ba, tau0_base = reuse.M_ba, reuse.tau0_base
         elif reuse_mass is not None:
-            Z, M_ba = reuse_mass.Z, reuse_mass.M_ba
+            Z, M_ba, Mnn = reuse_mass.Z, reuse_mass.M_ba, reuse_mass.M
             T = np.empty((N, nv))
             for k in range(N):
                 T[k] = rnea(model, data, Q[k], V[k], A[k])
@@ -266,7 +276,7 @@ class ReducedDynamics:
             else:
                 u = control(Z, tau0, v_nr)
         a = np.einsum("kij,jk->ik", Z, u - tau0)
-        out = DynamicsEvaluation(a=a, Z=Z, tau0=tau0, M_ba=M_ba, tau0_base=tau0_base)
+        out = DynamicsEvaluation(a=a, Z=Z, tau0=tau0, M_ba=M_ba, tau0_base=tau0_base, M=Mnn)
         if derivatives or base_force:
             A[:, self._arm_v] = a.T
             if derivatives:
@@ -281,8 +291,10 @@ class ReducedDynamics:
                 else:
                     for k in range(N):
                         Dq[k], Dv[k], _ = derivs(model, data, Q[k], V[k], A[k])
-                out.da_dq = -np.matmul(Z, Dq[:, arm][:, :, arm])
-                out.da_dv = -np.matmul(Z, Dv[:, arm][:, :, arm])
+                out.dtau_dq = Dq[:, arm][:, :, arm]
+                out.dtau_dv = Dv[:, arm][:, :, arm]
+                out.da_dq = -np.matmul(Z, out.dtau_dq)
+                out.da_dv = -np.matmul(Z, out.dtau_dv)
                 if base_rows:
                     # F_b = RNEA_b(q, v, [a_r, a(x, u)]): ∂F_b/∂x = ∂τ_b/∂x|_a + M_ba ∂a/∂x
                     out.dfb_dq = Dq[:, base_v][:, :, arm] + np.matmul(M_ba, out.da_dq)
@@ -294,6 +306,99 @@ class ReducedDynamics:
             if base_force:
                 out.base_force = T[:, base_v].T.copy()
         return out
+
+    def _stacks(self, t: np.ndarray, q_nr: np.ndarray, v_nr: np.ndarray, a_nr: np.ndarray):
+        """(N, nq), (N, nv), (N, nv) node stacks: the base's prescribed motion and the arm's."""
+        robot = self.robot
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        qr, vr, ar = self.base_states(t)
+        Q = np.empty((t.size, robot.nq))
+        V = np.empty((t.size, robot.nv))
+        A = np.empty((t.size, robot.nv))
+        Q[:, self._base_q] = qr.T
+        Q[:, self._arm_q] = np.asarray(q_nr).T
+        V[:, self._base_v] = vr.T
+        V[:, self._arm_v] = np.asarray(v_nr).T
+        A[:, self._base_v] = ar.T
+        A[:, self._arm_v] = np.asarray(a_nr).T
+        return Q, V, A
+
+    def rnea_derivatives(
+        self, t: np.ndarray, q_nr: np.ndarray, v_nr: np.ndarray, a_nr: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One ``computeRNEADerivatives`` per node at given arm accelerations.
+
+        Parameters
+        ----------
+        t : (N,) [s]
+        q_nr, v_nr, a_nr : (m, N) [rad, rad/s, rad/s²]
+            The base follows its prescribed motion (q_r, v_r, a_r at t).
+
+        Returns
+        -------
+        dtau_dq, dtau_dv : (N, m, m) [N·m/rad, N·m·s/rad]
+            The arm blocks of ∂τ/∂q and ∂τ/∂v.
+        tau : (m, N) [N·m]
+            The arm rows of RNEA(q, v, a), so that τ₀ = tau − M a.
+        M : (N, m, m) [kg·m²]
+            M_nr,nr (the derivatives' ∂τ/∂a, symmetric).
+        """
+        model, data = self.robot.model, self.robot.data
+        Q, V, A = self._stacks(t, q_nr, v_nr, a_nr)
+        N, nv = Q.shape[0], self.robot.nv
+        full = np.empty((N, 3, nv, nv))
+        T = np.empty((N, nv))
+        derivs = pin.computeRNEADerivatives
+        for k in range(N):
+            full[k, 0], full[k, 1], full[k, 2] = derivs(model, data, Q[k], V[k], A[k])
+            T[k] = data.tau
+        arm = self._arm_sel
+        blocks = full[:, :, arm][:, :, :, arm]
+        M = blocks[:, 2]
+        iu = self._triu
+        M[:, iu[1], iu[0]] = M[:, iu[0], iu[1]]  # the upper triangle is the one always filled
+        return blocks[:, 0], blocks[:, 1], T[:, arm].T, M
+
+    def mass_matrix(self, t: np.ndarray, q_nr: np.ndarray) -> np.ndarray:
+        """M_nr,nr at N nodes (one CRBA per node), (N, m, m) [kg·m²], symmetric."""
+        model, data = self.robot.model, self.robot.data
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        Q = self._stacks(t, q_nr, q_nr, q_nr)[0]
+        nv = self.robot.nv
+        Mf = np.empty((Q.shape[0], nv, nv))
+        for k in range(Q.shape[0]):
+            Mf[k] = pin.crba(model, data, Q[k])
+        arm = self._arm_sel
+        M = Mf[:, arm][:, :, arm]
+        iu = self._triu
+        M[:, iu[1], iu[0]] = M[:, iu[0], iu[1]]
+        return M
+
+    def mass_derivative(self, t: np.ndarray, q_nr: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """B = ∂(M_nr,nr(q) w)/∂q_nr at N nodes for arm vectors w (m, N), (N, m, m).
+
+        B[k, i, l] = ∂(M w)_i/∂q_l: RNEA's ∂τ/∂q at zero velocity and gravity with
+        the arm accelerations w and the base's zero (one ``computeRNEADerivatives`` per
+        node on a gravity-free copy of the model).  M being symmetric, for any λ
+        ``λᵀ ∂(M δa)/∂q = δaᵀ B(λ)``: the change of λᵀ ∂τ/∂q when the accelerations
+        change by δa (∂τ/∂q is affine in a), without a derivative pass per δa.
+        """
+        if self._model0 is None:
+            self._model0 = pin.Model(self.robot.model)
+            self._model0.gravity = pin.Motion.Zero()
+            self._data0 = self._model0.createData()
+        model, data = self._model0, self._data0
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        Q, V, A = self._stacks(t, q_nr, np.zeros_like(w), w)
+        V[:] = 0.0
+        A[:, self._base_v] = 0.0
+        N, nv = Q.shape[0], self.robot.nv
+        full = np.empty((N, nv, nv))
+        derivs = pin.computeRNEADerivatives
+        for k in range(N):
+            full[k] = derivs(model, data, Q[k], V[k], A[k])[0]
+        arm = self._arm_sel
+        return full[:, arm][:, :, arm]
 
     def f(
         self,

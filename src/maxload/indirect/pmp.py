@@ -79,6 +79,7 @@ from maxload._checks import diagonal_matrix_required
 from maxload.dynamics import ReducedDynamics
 from maxload.errors import InvalidValueError
 from maxload.indirect.base_qp import minimise_on_slab
+from maxload.indirect.jacobian import linearised_jacobian
 from maxload.indirect.limits import LimitPenalty, task_penalty
 from maxload.model.actuators import DCMotorBounds
 from maxload.task import BASE_CONSTRAINTS
@@ -88,6 +89,9 @@ if TYPE_CHECKING:
 
 #: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
 FD_STEP = 1e-7
+#: :attr:`PMPProblem.jacobian_method`: one derivative pass per differenced column and
+#: none for p₂ (:mod:`maxload.indirect.jacobian`), or the dynamics re-evaluated per column.
+JACOBIAN_METHODS = ("linearised", "differences")
 #: :func:`build_problem` re-times the base motion when t_f differs from its duration by
 #: more than this [s].  Not :data:`maxload.trajectory.TIME_MATCH`: this is no test of two
 #: final times being the same, it only skips a re-timing that would change nothing but
@@ -157,6 +161,9 @@ class BaseRows:
 
 class PMPProblem:
     """The state–costate ODE y = [q, v, p₁, p₂] (4m) and its boundary conditions.
+
+    :attr:`jacobian_method` (one of :data:`JACOBIAN_METHODS`) chooses how :meth:`jac`
+    differences the right-hand side.
 
     Parameters
     ----------
@@ -247,6 +254,8 @@ class PMPProblem:
         self._recent: list[tuple[np.ndarray, np.ndarray, tuple, np.ndarray]] = []
         # dynamics objects of other kinds (the closed-form benchmark model) may not take it
         self._reuse_mass = isinstance(dynamics, ReducedDynamics)
+        #: how :meth:`jac` differences the right-hand side (:data:`JACOBIAN_METHODS`)
+        self.jacobian_method = "linearised"
 
     @property
     def payload(self) -> float:
@@ -359,12 +368,23 @@ class PMPProblem:
         return q, v, p1, p2, ev, law[0]
 
     def _rhs_from(self, q, v, p1, p2, ev, law) -> np.ndarray:
-        dp1 = -(self._W1 @ q) - np.einsum("kji,jk->ik", ev.da_dq, p2)
-        dp2 = -(self._W2 @ v) - p1 - np.einsum("kji,jk->ik", ev.da_dv, p2)
+        cq = np.einsum("kji,jk->ik", ev.da_dq, p2)  # (∂a/∂q)ᵀ p₂
+        cv = np.einsum("kji,jk->ik", ev.da_dv, p2)
+        lam = np.einsum("kji,jk->ik", ev.Z, p2)  # Zᵀ p₂
+        return self._rhs_contracted(q, v, p1, p2, ev.a, lam, cq, cv, law, ev)
+
+    def _rhs_contracted(self, q, v, p1, p2, a, lam, cq, cv, law, ev=None) -> np.ndarray:
+        """dy/dt from the dynamics' products with the costate (Eq. 30 with the module's terms).
+
+        ``cq``, ``cv`` (m, N): (∂a/∂q)ᵀ p₂ and (∂a/∂v)ᵀ p₂; ``lam`` (m, N): Zᵀ p₂;
+        ``ev`` (the evaluation) is needed only with the base slab's multiplier.
+        """
+        dp1 = -(self._W1 @ q) - cq
+        dp2 = -(self._W2 @ v) - p1 - cv
         if self.bounds is not None and self.bound_sensitivity:
             # total derivative of H*: −(∂u*/∂v)ᵀ ∂H/∂u with ∂u*/∂v = −K₂ on active bounds;
             # with the base slab, ∂H/∂u + Gᵀν = −μ (the box multipliers, module doc)
-            g = self._R @ law.u + np.einsum("kji,jk->ik", ev.Z, p2)
+            g = self._R @ law.u + lam
             if law.nu is not None:
                 g = g + np.einsum("bin,bn->in", law.G, law.nu)
             dudv = self._dudv(law)
@@ -377,7 +397,7 @@ class PMPProblem:
             # −(∂F_b/∂x)ᵀ ν: the mixed constraint's term (exactly zero where ν = 0)
             dp1 = dp1 - np.einsum("kbi,bk->ik", ev.dfb_dq, law.nu)
             dp2 = dp2 - np.einsum("kbi,bk->ik", ev.dfb_dv, law.nu)
-        return np.concatenate([v, ev.a, dp1, dp2])
+        return np.concatenate([v, a, dp1, dp2])
 
     def _dudv(self, law: ControlLaw) -> np.ndarray:
         """Diagonal ∂u*_i/∂v_i (m, N) of the applied control through the bounds."""
@@ -424,10 +444,12 @@ class PMPProblem:
         The right-hand side is built from the analytic first derivatives of
         the dynamics (RNEA derivatives); its Jacobian needs their derivatives
         in turn.  Columns of q, v and p₂ are forward differences of the
-        analytic right-hand side, vectorised over the nodes (3m evaluations;
-        p₂ enters the first derivatives through the control, hence through the
-        acceleration at which ∂τ/∂q is taken); the p₁ columns are exact
-        (dy/dt is linear in p₁: ∂ṗ₂/∂p₁ = −I).
+        analytic right-hand side, vectorised over the nodes (p₂ enters the first
+        derivatives through the control, hence through the acceleration at which
+        ∂τ/∂q is taken); the p₁ columns are exact (dy/dt is linear in p₁:
+        ∂ṗ₂/∂p₁ = −I).  :attr:`jacobian_method` ``"linearised"`` (the default, on
+        Pinocchio dynamics without the base slab): :mod:`maxload.indirect.jacobian`;
+        ``"differences"`` (and any other problem): the dynamics re-evaluated per column.
         """
         self.counters["jac"] += 1
         t = np.atleast_1d(t)
@@ -440,6 +462,8 @@ class PMPProblem:
             f0 = self._rhs_from(*base)
         else:
             base, f0 = recalled
+        if self.jacobian_method == "linearised" and self._reuse_mass and self.base_bounds is None:
+            return linearised_jacobian(self, t, y, base, FD_STEP)
         J = np.zeros((n, n, N))
         for j in (*range(2 * m), *range(3 * m, 4 * m)):
             h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
@@ -494,6 +518,7 @@ class PMPProblem:
         args.update(changes)
         other = PMPProblem(**args)
         other.counters = self.counters
+        other.jacobian_method = self.jacobian_method
         return other
 
 
