@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 import maxload
 from maxload import verification
 from maxload.base_motion.paths import _cubic_at, quintic
+from maxload.indirect import pmp
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.indirect.pmp import build_problem
 from maxload.replay import SEGMENT_GROWTH, segmented_replay
@@ -44,11 +45,19 @@ def test_case1_10kg_passes_verification(case1) -> None:
 
 
 #: verify's final error for Case 1 at 10 kg before TPBVP solutions were judged by the
-#: segmented replay (computed on the package as it was then) [rad, rad/s].
+#: segmented replay (computed on the package as it was then, whose TPBVP Jacobian was
+#: the plain differences: the tests below solve with those to meet the same solution
+#: bit for bit) [rad, rad/s].
 CASE1_10KG_FINAL_ERROR = 1.0146929623144896e-05
 
 
-def test_case1_verification_is_the_plain_replay(case1) -> None:
+@pytest.fixture
+def plain_jacobian(monkeypatch):
+    """TPBVP solves with the Jacobian of plain differences (the solution the constant had)."""
+    monkeypatch.setattr(pmp, "JACOBIAN_METHOD", "differences")
+
+
+def test_case1_verification_is_the_plain_replay(case1, plain_jacobian) -> None:
     """Case 1's growth is below SEGMENT_GROWTH: one segment, the replay from x₀, and the
     verification's numbers are those before the segmented criterion, bit for bit."""
     v = verify(solve_tpbvp(case1, 10.0), case1)
@@ -63,7 +72,7 @@ def test_case1_verification_is_the_plain_replay(case1) -> None:
 
 
 @pytest.mark.parametrize("max_growth", [1.2, 2.0])
-def test_segments_restart_from_the_solution(case1, monkeypatch, max_growth) -> None:
+def test_segments_restart_from_the_solution(case1, monkeypatch, max_growth, plain_jacobian) -> None:
     """Cut into segments of small growth, Case 1's solution still passes (every segment
     ends closer than the replay from x₀, which is reported unchanged), and a solution
     replayed at the wrong payload still fails on every cut."""

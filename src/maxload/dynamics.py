@@ -59,6 +59,50 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
+def gravity_free(model: pin.Model) -> tuple[pin.Model, pin.Data]:
+    """A copy of ``model`` without gravity, and its data (for :func:`mass_derivative`)."""
+    free = pin.Model(model)
+    free.gravity = pin.Motion.Zero()
+    return free, free.createData()
+
+
+def mass_derivative(free: tuple[pin.Model, pin.Data], Q: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """∂(M(q) w)/∂q at N configurations, (N, nv, nv): B[k, i, l] = ∂(M w)_i/∂q_l.
+
+    RNEA's ∂τ/∂q at zero velocity with accelerations w, on the gravity-free copy
+    ``free`` (:func:`gravity_free`): one ``computeRNEADerivatives`` per configuration.
+    Q (N, nq) [rad, m], W (N, nv) [any unit].
+    """
+    model, data = free
+    zero = np.zeros(W.shape[1])
+    out = np.empty((Q.shape[0], W.shape[1], W.shape[1]))
+    derivatives = pin.computeRNEADerivatives
+    for k in range(Q.shape[0]):
+        out[k] = derivatives(model, data, Q[k], zero, W[k])[0]
+    return out
+
+
+def mass_along(model: pin.Model, data: pin.Data, Q: np.ndarray, W: np.ndarray, step: float):
+    """M's derivative along w, Σᵢ wᵢ ∂M/∂qᵢ, at N configurations, (N, nv, nv), symmetric.
+
+    Central CRBA differences along w/‖w‖∞ with step ``step · max(1, ‖q‖∞)`` [rad or m]
+    (truncation O(step²)); the joints are 1-DoF, so q and v share their indices.  With
+    B = :func:`mass_derivative`, the Christoffel symbols Γᵣⱼₖ = ½(∂Mᵣⱼ/∂qₖ + ∂Mᵣₖ/∂qⱼ −
+    ∂Mⱼₖ/∂qᵣ) of τ's velocity terms C(q, v) v = Σ Γᵣⱼₖ vⱼ vₖ give the Hessian in v of
+    wᵀτ exactly: ``∂²(wᵀτ)/∂v² = B + Bᵀ − mass_along``.
+    """
+    size = np.maximum(np.max(np.abs(W), axis=1), np.finfo(float).tiny)
+    eps = step * np.maximum(1.0, np.max(np.abs(Q), axis=1))
+    D = (eps / size)[:, None] * W
+    out = np.empty((Q.shape[0], W.shape[1], W.shape[1]))
+    crba = pin.crba
+    for k in range(Q.shape[0]):
+        out[k] = crba(model, data, Q[k] + D[k])
+        out[k] -= crba(model, data, Q[k] - D[k])
+    upper = np.triu(out)  # the triangle CRBA always fills
+    return (upper + np.triu(out, 1).transpose(0, 2, 1)) * (0.5 * size / eps)[:, None, None]
+
+
 @dataclass
 class DynamicsEvaluation:
     """Reduced dynamics at N nodes (node index last for vectors, first for matrices).
@@ -158,8 +202,7 @@ class ReducedDynamics:
         )
         arm1 = self._sel1[3]
         self._block1 = (arm1, arm1) if isinstance(arm1, slice) else self._ix
-        self._model0: pin.Model | None = None  # gravity-free copy (mass_derivative)
-        self._data0: pin.Data | None = None
+        self._free: tuple[pin.Model, pin.Data] | None = None  # gravity-free copy
         self._cache_t: np.ndarray | None = None
         self._cache_base: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -359,46 +402,32 @@ class ReducedDynamics:
         M[:, iu[1], iu[0]] = M[:, iu[0], iu[1]]  # the upper triangle is the one always filled
         return blocks[:, 0], blocks[:, 1], T[:, arm].T, M
 
-    def mass_matrix(self, t: np.ndarray, q_nr: np.ndarray) -> np.ndarray:
-        """M_nr,nr at N nodes (one CRBA per node), (N, m, m) [kg·m²], symmetric."""
-        model, data = self.robot.model, self.robot.data
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        Q = self._stacks(t, q_nr, q_nr, q_nr)[0]
-        nv = self.robot.nv
-        Mf = np.empty((Q.shape[0], nv, nv))
-        for k in range(Q.shape[0]):
-            Mf[k] = pin.crba(model, data, Q[k])
-        arm = self._arm_sel
-        M = Mf[:, arm][:, :, arm]
-        iu = self._triu
-        M[:, iu[1], iu[0]] = M[:, iu[0], iu[1]]
-        return M
-
     def mass_derivative(self, t: np.ndarray, q_nr: np.ndarray, w: np.ndarray) -> np.ndarray:
         """B = ∂(M_nr,nr(q) w)/∂q_nr at N nodes for arm vectors w (m, N), (N, m, m).
 
-        B[k, i, l] = ∂(M w)_i/∂q_l: RNEA's ∂τ/∂q at zero velocity and gravity with
-        the arm accelerations w and the base's zero (one ``computeRNEADerivatives`` per
-        node on a gravity-free copy of the model).  M being symmetric, for any λ
-        ``λᵀ ∂(M δa)/∂q = δaᵀ B(λ)``: the change of λᵀ ∂τ/∂q when the accelerations
-        change by δa (∂τ/∂q is affine in a), without a derivative pass per δa.
+        B[k, i, l] = ∂(M w)_i/∂q_l (:func:`mass_derivative`).  M being symmetric, for
+        any λ ``λᵀ ∂(M δa)/∂q = δaᵀ B(λ)``: the change of λᵀ ∂τ/∂q when the
+        accelerations change by δa (∂τ/∂q is affine in a), without a derivative pass per δa.
         """
-        if self._model0 is None:
-            self._model0 = pin.Model(self.robot.model)
-            self._model0.gravity = pin.Motion.Zero()
-            self._data0 = self._model0.createData()
-        model, data = self._model0, self._data0
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        Q, V, A = self._stacks(t, q_nr, np.zeros_like(w), w)
-        V[:] = 0.0
-        A[:, self._base_v] = 0.0
-        N, nv = Q.shape[0], self.robot.nv
-        full = np.empty((N, nv, nv))
-        derivs = pin.computeRNEADerivatives
-        for k in range(N):
-            full[k] = derivs(model, data, Q[k], V[k], A[k])[0]
+        if self._free is None:
+            self._free = gravity_free(self.robot.model)
+        Q, W = self._weights(t, q_nr, w)
         arm = self._arm_sel
-        return full[:, arm][:, :, arm]
+        return mass_derivative(self._free, Q, W)[:, arm][:, :, arm]
+
+    def mass_along(self, t: np.ndarray, q_nr: np.ndarray, w: np.ndarray, step: float):
+        """Σᵢ wᵢ ∂M_nr,nr/∂qᵢ at N nodes for arm vectors w (m, N), (N, m, m) [kg·m²/rad]
+        (:func:`mass_along`, relative step ``step``)."""
+        Q, W = self._weights(t, q_nr, w)
+        arm = self._arm_sel
+        return mass_along(self.robot.model, self.robot.data, Q, W, step)[:, arm][:, :, arm]
+
+    def _weights(self, t, q_nr, w):
+        """Full configurations (N, nq) and arm weights w put in full velocity rows (N, nv)."""
+        Q = self._stacks(t, q_nr, w, w)[0]
+        W = np.zeros((Q.shape[0], self.robot.nv))
+        W[:, self._arm_v] = np.asarray(w).T
+        return Q, W
 
     def f(
         self,

@@ -107,9 +107,10 @@ def _reference_hessian(prob: DirectTranscription, w: np.ndarray, lam: np.ndarray
     """∇²(λᵀ g) as a dense (n_w, n_w) matrix, point by point from Robot.rnea_derivatives.
 
     The library's recipe written out plainly: per point, G(z) = (∂τ/∂z)ᵀ μ with
-    μ = λ_j / K₁; forward differences of G over q and v at the current payload;
-    the (q, a) block from the M rows of the q-differences; the (v, a) and (a, a)
-    blocks zero; the (m_p, z) row G₁ − G₀.
+    μ = λ_j / K₁; forward differences of G over q at the current payload; the (q, v)
+    block from their v rows and the (q, a) block from their M rows; the (v, v) block by
+    forward differences of G's v rows over v (exact but for rounding: ∂τ/∂v is linear
+    in v); the (v, a) and (a, a) blocks zero; the (m_p, z) row G₁ − G₀.
     """
     task, m = prob.task, prob.m
     robot = task.robot
@@ -136,10 +137,13 @@ def _reference_hessian(prob: DirectTranscription, w: np.ndarray, lam: np.ndarray
         for k in range(m):
             for col, x, idx in ((k, q, robot.arm_q[k]), (m + k, v, robot.arm_v[k])):
                 step = 1e-7 * max(1.0, abs(x[idx]))  # maxload.direct.transcription.FD_STEP
+                if col >= m:
+                    step = 1.0  # G's v rows are linear in v: any step is exact
                 xp = x.copy()
                 xp[idx] += step
                 args = (xp, v, a) if col < m else (q, xp, a)
                 Hj[:, col] = (G(copies[2], *args, mu[j]) - gm) / step
+        Hj[:m, m : 2 * m] = Hj[m : 2 * m, :m].T  # (q, v) from the q differences
         Hj[2 * m :, m : 2 * m] = 0.0  # M does not depend on v
         Hj[:m, 2 * m :] = Hj[2 * m :, :m].T  # (q, a) from the M rows; (a, a) stays 0
         Hj[: 2 * m, : 2 * m] = 0.5 * (Hj[: 2 * m, : 2 * m] + Hj[: 2 * m, : 2 * m].T)

@@ -29,6 +29,7 @@ from scipy.integrate import cumulative_trapezoid
 
 import maxload
 from maxload.errors import InvalidValueError, TaskError
+from maxload.indirect import pmp
 from maxload.indirect.base_qp import minimise_on_slab, minimise_on_slab_at
 from maxload.indirect.bvp import solve_tpbvp
 from maxload.indirect.control import control_law_on, point_control
@@ -446,9 +447,15 @@ def test_without_a_base_bound_the_two_rules_are_bit_identical() -> None:
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
 
 
-def test_with_an_inactive_base_bound_the_two_rules_agree() -> None:
-    """A base drive far stronger than the motion needs: ν = 0 everywhere, the same solution."""
+def test_with_an_inactive_base_bound_the_two_rules_agree(monkeypatch) -> None:
+    """A base drive far stronger than the motion needs: ν = 0 everywhere, the same solution.
+
+    Both solved with the same Jacobian (the base slab has only plain differences), so
+    that the same right-hand side gives the same Newton iterates.
+    """
     import dataclasses
+
+    monkeypatch.setattr(pmp, "JACOBIAN_METHOD", "differences")
 
     task = dataclasses.replace(
         load_task("puma-track"), base_actuators=DCMotorBounds(np.array([1e4]), np.array([6.15]))

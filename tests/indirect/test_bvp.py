@@ -192,8 +192,11 @@ def test_diverging_solve_stops_early_with_status_6(case1) -> None:
         divergence_stop=False,
         tail_split=False,
     )
-    # the same run to the end only triples its mesh until max_nodes and fails anyway
-    assert full.status == 1 and full.x.size > 2 * stopped.nodes
+    # the same run to the end only triples its mesh until max_nodes and fails anyway: on
+    # the last mesh it stops for max_nodes, or (residuals ~1e29) for a singular collocation
+    # Jacobian, as it does with the linearised columns
+    assert full.status in (1, 2) and full.x.size > 2 * stopped.nodes
+    assert full.x.size + 2 * (full.x.size - 1) > case1.solver.max_nodes  # no room to refine
 
 
 def test_tail_split_takes_fewer_mesh_iterations_to_the_same_tolerance(case1) -> None:

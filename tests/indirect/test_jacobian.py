@@ -38,7 +38,7 @@ def _nodes(prob, seed: int, n: int = 40):
     v = y[m : 2 * m]
     lo, up = prob.bounds.lower(v), prob.bounds.upper(v)
     u = 0.5 * (lo + up) + rng.uniform(-1.5, 1.5, v.shape) * 0.5 * (up - lo)
-    M = prob.dynamics.mass_matrix(t, y[:m])
+    M = prob.dynamics.rnea_derivatives(t, y[:m], v, np.zeros_like(v))[3]
     y[3 * m :] = -np.einsum("kij,jk->ik", M, prob._R @ u)  # u_free = −R⁻¹ Zᵀ p₂ = u
     return t, y
 

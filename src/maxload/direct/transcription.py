@@ -78,6 +78,7 @@ from maxload.direct.limits import joint_limit_bounds
 from maxload.direct.objective import SMOOTHING_KINDS, CostObjective
 from maxload.direct.structure import Structure
 from maxload.direct.warm_start import transcription_guess
+from maxload.dynamics import gravity_free, mass_along, mass_derivative
 from maxload.errors import InvalidValueError
 from maxload.indirect.limits import task_penalty
 from maxload.trajectory import Trajectory
@@ -290,6 +291,7 @@ class DirectTranscription(CostObjective, Structure):
         self._cut = np.concatenate([rc, nv * nv + rc, 2 * nv * nv + rc_sym])
         # the last w[1:] with the derivative blocks and torques of the 0 kg and 1 kg copies
         self._jac_cache: tuple[np.ndarray, ...] | None = None
+        self._free: tuple | None = None  # (robot, its gravity-free model and data)
         self.n_constraint_evals = 0
         self.n_jacobian_evals = 0
         self.n_hessian_evals = 0
@@ -390,22 +392,13 @@ class DirectTranscription(CostObjective, Structure):
 
     @staticmethod
     def _contract(d: np.ndarray, mu: np.ndarray) -> np.ndarray:
-        """``G = [(∂τ/∂q)ᵀ μ, (∂τ/∂v)ᵀ μ, Mᵀ μ]`` for stacks of derivative blocks.
+        """``G = [(∂τ/∂q)ᵀ μ, (∂τ/∂v)ᵀ μ, Mᵀ μ]`` (..., 3m) for derivative blocks d
+        (..., 3, n_c, m) of :meth:`_rnea_derivatives` and row weights μ (..., n_c)
+        [1/(N·m) or 1/N] broadcast against ``d.shape[:-3]``.
 
-        Parameters
-        ----------
-        d : (..., 3, n_c, m)
-            Derivative blocks, as :meth:`_rnea_derivatives` returns them.
-        mu : (..., n_c) [1/(N·m) or 1/N]
-            Weights of the constraint rows, broadcast against ``d.shape[:-3]``.
-
-        Returns
-        -------
-        (..., 3m) array
-            The weighted sums over the rows: one BLAS matrix-vector product per
-            block, with the operands and strides of a per-point ``Dᵀ @ μ`` on a
-            C-ordered block, hence rounded as that one is (``einsum`` is not:
-            BLAS fuses multiply and add).
+        One BLAS matrix-vector product per block, with the operands and strides of a
+        per-point ``Dᵀ @ μ`` on a C-ordered block, hence rounded as that one is
+        (``einsum`` is not: BLAS fuses multiply and add).
         """
         g = np.matmul(d.swapaxes(-1, -2), mu[..., None, :, None])
         return g.reshape(*g.shape[:-3], 3 * d.shape[-1])
@@ -489,12 +482,14 @@ class DirectTranscription(CostObjective, Structure):
         contracted with λ_f ω_j s⁻¹ R u, which join the torque rows' μ below.
 
         Per point j, with μ = λ_j / K₁ and G(z) = (∂τ/∂z)ᵀ μ (analytic):
-        ∂²/∂z² is the forward difference of G over q and v (the a-columns follow
-        by symmetry, τ being linear in a), and ∂²/∂m_p∂z = (∂(τ₁ − τ₀)/∂z)ᵀ μ.
-        Points where μ = 0 contribute nothing and cost nothing.  The Pinocchio
-        calls (2 + 2m per point, or 2m when :meth:`jacobian` was last called at
-        the same w) run in one loop; the products with μ, the differences and
-        the symmetrisation are done for all points at once.
+        the q columns of ∂²/∂z² are the forward difference of G over q, the v
+        columns follow by symmetry and from the Christoffel symbols of M
+        (:meth:`_velocity_hessian`), the a-columns by symmetry (τ being linear in
+        a), and ∂²/∂m_p∂z = (∂(τ₁ − τ₀)/∂z)ᵀ μ.  Points where μ = 0 contribute
+        nothing and cost nothing.  The Pinocchio calls (m + 1 derivative passes and
+        two CRBA per point, two passes more unless :meth:`jacobian` was last called
+        at the same w) run in loops over the points; the products with μ, the
+        differences and the symmetrisation are done for all points at once.
         """
         self.n_hessian_evals += 1
         w = np.asarray(w, dtype=float).ravel()
@@ -539,22 +534,24 @@ class DirectTranscription(CostObjective, Structure):
         g1 = self._contract(d1, mu)
         cross = g1 - g0
         gm = g0 + rm.payload * cross
-        # perturbed configurations (point, k, [q_k + δ, v_k + δ]) [rad, rad/s]
-        arm_q, arm_v = self._arm_q, self._arm_v
+        # perturbed configurations (point, k, q_k + δ) [rad]: the q columns of H
+        arm_q = self._arm_q
         step_q = FD_STEP * np.maximum(1.0, np.abs(Q[:, arm_q]))  # (n_a, m)
-        step_v = FD_STEP * np.maximum(1.0, np.abs(V[:, arm_v]))
-        Qp = np.repeat(Q, 2 * m, axis=0)
-        Vp = np.repeat(V, 2 * m, axis=0)
-        Ap = np.repeat(A, 2 * m, axis=0)
+        Qp = np.repeat(Q, m, axis=0)
+        Vp = np.repeat(V, m, axis=0)
+        Ap = np.repeat(A, m, axis=0)
         k = np.arange(m)
-        Qp.reshape(n_a, m, 2, -1)[:, k, 0, arm_q] += step_q
-        Vp.reshape(n_a, m, 2, -1)[:, k, 1, arm_v] += step_v
-        dp = self._rnea_derivatives(rm, Qp, Vp, Ap).reshape(n_a, m, 2, 3, n_c, m)
-        gp = self._contract(dp, mu[:, None, None, :])  # (n_a, m, 2, 3m)
-        steps = np.stack([step_q, step_v], axis=-1)  # (n_a, m, 2)
-        cols = (gp - gm[:, None, None, :]) / steps[..., None]  # cols[:, k, t] = H[:, t m + k]
+        Qp.reshape(n_a, m, -1)[:, k, arm_q] += step_q
+        dp = self._rnea_derivatives(rm, Qp, Vp, Ap).reshape(n_a, m, 3, n_c, m)
+        gp = self._contract(dp, mu[:, None, :])  # (n_a, m, 3m)
+        cols = (gp - gm[:, None, :]) / step_q[..., None]  # cols[:, k] = H[:, k]
         H = np.empty((n_a, 3 * m, 3 * m))
-        H[:, :, : 2 * m] = cols.transpose(0, 3, 2, 1).reshape(n_a, 3 * m, 2 * m)
+        H[:, :, :m] = cols.transpose(0, 2, 1)
+        # the v columns without differences in v: H_qv = H_vqᵀ, H_av = 0 (M does not depend
+        # on v) and H_vv the Hessian of μᵀC(q, v)v (module doc of maxload.indirect.jacobian)
+        H[:, :m, m : 2 * m] = H[:, m : 2 * m, :m].transpose(0, 2, 1)
+        H[:, m : 2 * m, m : 2 * m] = self._velocity_hessian(rm, Q, mu)
+        H[:, 2 * m :, m : 2 * m] = 0.0
         H[:, : 2 * m, 2 * m :] = H[:, 2 * m :, : 2 * m].transpose(0, 2, 1)
         S = H[:, : 2 * m, : 2 * m]
         H[:, : 2 * m, : 2 * m] = 0.5 * (S + S.transpose(0, 2, 1))
@@ -570,6 +567,18 @@ class DirectTranscription(CostObjective, Structure):
         out[active, : 3 * m] += cross
         out[active, 3 * m :] += H[:, self._hb_i, self._hb_j]
         return np.concatenate([out.ravel(), tail])
+
+    def _velocity_hessian(self, robot: Robot, Q: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """∂²(μᵀτ)/∂v_nr² at N points, (N, m, m), exact in v: the Christoffel symbols of M
+        contracted with μ on the bounded rows (:func:`~maxload.dynamics.mass_along`)."""
+        if self._free is None or self._free[0] is not robot:
+            self._free = (robot, gravity_free(robot.model))
+        W = np.zeros((Q.shape[0], self._V.shape[1]))
+        W[:, self.rows] = mu
+        arm = self._arm_v
+        B = mass_derivative(self._free[1], Q, W)[:, arm][:, :, arm]
+        dM = mass_along(robot.model, robot.data, Q, W, FD_STEP)[:, arm][:, :, arm]
+        return B + B.transpose(0, 2, 1) - dM
 
     def violation(self, w: np.ndarray) -> float:
         """Largest violation of the (scaled) constraints and variable bounds at w."""

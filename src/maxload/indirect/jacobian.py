@@ -20,20 +20,20 @@ with B one derivative pass at zero velocity and gravity
 therefore taken at the *base* accelerations a and corrected by B:
 
 * a **q column** is one derivative pass at (q + δ, v, a), which also gives RNEA
-  (τ₀ = τ − M a) and M itself; B is taken at (q, λ), an O(δ²) error in the
+  at a (a′ − a = Z′(u′ − τ)) and M itself; B is taken at (q, λ), an O(δ²) error in the
   perturbed right-hand side, O(δ) in the column: the order of the forward
   difference itself.  Its ∂τ/∂v, contracted with λ, is the column
   ∂²S/∂q∂v of S's Hessian;
 * a **v column** needs no derivative pass: τ₀ moves by δ ∂τ/∂v (to second
   order), M, Z and λ do not change, ∇_q S moves by δ ∂²S/∂q∂v (from the q columns)
   and ∇_v S by δ ∂²S/∂v², the Hessian of λᵀ C(q, v) v, which the Christoffel
-  symbols of M give as B + Bᵀ − ∂M/∂q[λ] (∂M/∂q[λ], M's derivative along λ, is one
-  CRBA difference per node);
+  symbols of M give as B + Bᵀ − ∂M/∂q[λ] (∂M/∂q[λ], M's derivative along λ, is a
+  central CRBA difference per node);
 * a **p₂ column** needs no Pinocchio call at all: the control and a change, and
   λ changes by δ Zᵀeⱼ (B(q, λ) again, O(δ) in the column);
 * the **p₁ columns** are exact (dy/dt is linear in p₁).
 
-Per node that is m + 1 derivative passes and a CRBA instead of 3m derivative passes,
+Per node that is m + 1 derivative passes and two CRBA instead of 3m derivative passes,
 2m + 1 RNEA and m + 1 CRBA calls.  With the base drive's bound a constraint of the
 problem (``base_constraint = "pmp"``) the right-hand side needs the base rows' full
 derivatives; that problem keeps the plain differences.
@@ -41,12 +41,11 @@ derivatives; that problem keeps the plain differences.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from maxload.indirect.pmp import PMPProblem
+from maxload.dynamics import ReducedDynamics
 
 
 def _contracted(Dq, Dv, lam, B, da):
@@ -62,34 +61,42 @@ def _accel(Z, u, tau0):
 
 
 def linearised_jacobian(
-    problem: PMPProblem, t: np.ndarray, y: np.ndarray, base, step: float
+    dyn: ReducedDynamics,
+    control: Callable,
+    rhs: Callable,
+    t: np.ndarray,
+    base: tuple,
+    step: float,
 ) -> np.ndarray:
     """∂(dy/dt)/∂y at N nodes, (4m, 4m, N), by the module's corrected differences.
 
     Parameters
     ----------
-    problem
-        A problem without the base slab, on :class:`~maxload.dynamics.ReducedDynamics`.
+    dyn
+        The problem's dynamics.
+    control
+        ``control(Z, p2, v)``: the problem's control law (Eq. 32) without the base slab.
+    rhs
+        ``rhs(q, v, p1, p2, a, lam, cq, cv, law)``: dy/dt from the dynamics' products with
+        the costate (``PMPProblem._rhs_contracted``).
     t : (N,) [s]
-    y : (4m, N)
-        The nodes' states and scaled costates.
     base
-        ``problem._evaluate(t, y)`` (q, v, p₁, p₂, the evaluation with derivatives, the law).
+        ``PMPProblem._evaluate(t, y)``: q, v, p₁, p₂, the evaluation with derivatives,
+        the control law.
     step
         Relative forward-difference step [1] (``FD_STEP``).
     """
     q, v, p1, p2, ev, law = base
-    dyn = problem.dynamics
-    m = problem.m
+    m = q.shape[0]
     n = 4 * m
     N = t.size
-    Z, a, M, tau0 = ev.Z, ev.a, ev.M, ev.tau0
+    Z, a = ev.Z, ev.a
     lam = np.einsum("kji,jk->ik", Z, p2)
     B = dyn.mass_derivative(t, q, lam)
     cq, cv = _contracted(ev.dtau_dq, ev.dtau_dv, lam, B, None)
     # the base point through the same products as the columns (their differences cancel
     # the rounding of the contraction, not only of the dynamics)
-    f0 = problem._rhs_contracted(q, v, p1, p2, a, lam, cq, cv, law)
+    f0 = rhs(q, v, p1, p2, a, lam, cq, cv, law)
     J = np.zeros((n, n, N))
     Sv = np.einsum("kil,ik->kl", ev.dtau_dv, lam)  # ∇_v S, (N, m)
     Hqv = np.empty((N, m, m))  # ∂²S/∂q_i∂v_j [k, i, j]
@@ -101,40 +108,35 @@ def linearised_jacobian(
         Dq, Dv, tau, Mp = dyn.rnea_derivatives(t, qp, v, a)
         Hqv[:, j, :] = (np.einsum("kil,ik->kl", Dv, lam) - Sv) / h[:, None]
         Zp = np.linalg.inv(Mp)
-        tau0p = tau - np.einsum("kij,jk->ik", Mp, a)
-        lawp = problem.control(Zp, p2, v)
-        ap = _accel(Zp, lawp.u, tau0p)
+        lawp = control(Zp, p2, v)
+        da = _accel(Zp, lawp.u, tau)  # a' − a = Z'(u' − RNEA(q', v, a)): no cancellation
         lamp = np.einsum("kji,jk->ik", Zp, p2)
-        cqp, cvp = _contracted(Dq, Dv, lamp, B, ap - a)
-        fp = problem._rhs_contracted(qp, v, p1, p2, ap, lamp, cqp, cvp, lawp)
+        cqp, cvp = _contracted(Dq, Dv, lamp, B, da)
+        fp = rhs(qp, v, p1, p2, a + da, lamp, cqp, cvp, lawp)
         J[:, j, :] = (fp - f0) / h
-    # ∂²S/∂v² = B + Bᵀ − ∂M/∂q[λ] (module doc), M's derivative along λ by a CRBA difference
-    size = np.maximum(np.max(np.abs(lam), axis=0), np.finfo(float).tiny)
-    eps = step * np.maximum(1.0, np.max(np.abs(q), axis=0))
-    dM = (dyn.mass_matrix(t, q + eps * lam / size) - M) * (size / eps)[:, None, None]
-    Hvv = B + B.transpose(0, 2, 1) - dM
+    # ∂²S/∂v² = B + Bᵀ − ∂M/∂q[λ] (module doc), M's derivative along λ by central differences
+    Hvv = B + B.transpose(0, 2, 1) - dyn.mass_along(t, q, lam, step)
     for j in range(m):
         # v column: M, Z and λ unchanged, no Pinocchio call
         h = step * np.maximum(1.0, np.abs(v[j]))
         vp = v.copy()
         vp[j] += h
-        tau0p = tau0 + h * ev.dtau_dv[:, :, j].T
-        lawp = problem.control(Z, p2, vp)
-        ap = _accel(Z, lawp.u, tau0p)
-        cqp = cq - h * Hqv[:, :, j].T - np.einsum("kil,ik->lk", B, ap - a)
+        lawp = control(Z, p2, vp)
+        da = _accel(Z, lawp.u - law.u, h * ev.dtau_dv[:, :, j].T)  # τ₀ moves by δ ∂τ/∂vⱼ
+        cqp = cq - h * Hqv[:, :, j].T - np.einsum("kil,ik->lk", B, da)
         cvp = cv - h * Hvv[:, :, j].T
-        fp = problem._rhs_contracted(q, vp, p1, p2, ap, lam, cqp, cvp, lawp)
+        fp = rhs(q, vp, p1, p2, a + da, lam, cqp, cvp, lawp)
         J[:, m + j, :] = (fp - f0) / h
     for j in range(m):
         # p₂ column: no Pinocchio call (Z, τ₀ and ∂τ/∂x at a are the base point's)
         h = step * np.maximum(1.0, np.abs(p2[j]))
         p2p = p2.copy()
         p2p[j] += h
-        lawp = problem.control(Z, p2p, v)
-        ap = _accel(Z, lawp.u, tau0)
+        lawp = control(Z, p2p, v)
+        da = _accel(Z, lawp.u, law.u)
         lamp = np.einsum("kji,jk->ik", Z, p2p)
-        cqp, cvp = _contracted(ev.dtau_dq, ev.dtau_dv, lamp, B, ap - a)
-        fp = problem._rhs_contracted(q, v, p1, p2p, ap, lamp, cqp, cvp, lawp)
+        cqp, cvp = _contracted(ev.dtau_dq, ev.dtau_dv, lamp, B, da)
+        fp = rhs(q, v, p1, p2p, a + da, lamp, cqp, cvp, lawp)
         J[:, 3 * m + j, :] = (fp - f0) / h
     J[3 * m :, 2 * m : 3 * m, :] = -np.eye(m)[:, :, None]
     return J

@@ -81,6 +81,7 @@ from maxload.errors import InvalidValueError
 from maxload.indirect.base_qp import minimise_on_slab
 from maxload.indirect.jacobian import linearised_jacobian
 from maxload.indirect.limits import LimitPenalty, task_penalty
+from maxload.indirect.saturation import smooth_clip, smooth_clip_weights
 from maxload.model.actuators import DCMotorBounds
 from maxload.task import BASE_CONSTRAINTS
 
@@ -89,9 +90,11 @@ if TYPE_CHECKING:
 
 #: Relative step of the forward differences in :meth:`PMPProblem.jac` [1].
 FD_STEP = 1e-7
-#: :attr:`PMPProblem.jacobian_method`: one derivative pass per differenced column and
-#: none for p₂ (:mod:`maxload.indirect.jacobian`), or the dynamics re-evaluated per column.
+#: :attr:`PMPProblem.jacobian_method`: :mod:`maxload.indirect.jacobian`'s corrected
+#: columns, or the dynamics re-evaluated per column.
 JACOBIAN_METHODS = ("linearised", "differences")
+#: The :attr:`PMPProblem.jacobian_method` of a new problem.
+JACOBIAN_METHOD = "linearised"
 #: :func:`build_problem` re-times the base motion when t_f differs from its duration by
 #: more than this [s].  Not :data:`maxload.trajectory.TIME_MATCH`: this is no test of two
 #: final times being the same, it only skips a re-timing that would change nothing but
@@ -255,7 +258,7 @@ class PMPProblem:
         # dynamics objects of other kinds (the closed-form benchmark model) may not take it
         self._reuse_mass = isinstance(dynamics, ReducedDynamics)
         #: how :meth:`jac` differences the right-hand side (:data:`JACOBIAN_METHODS`)
-        self.jacobian_method = "linearised"
+        self.jacobian_method = JACOBIAN_METHOD
 
     @property
     def payload(self) -> float:
@@ -463,7 +466,9 @@ class PMPProblem:
         else:
             base, f0 = recalled
         if self.jacobian_method == "linearised" and self._reuse_mass and self.base_bounds is None:
-            return linearised_jacobian(self, t, y, base, FD_STEP)
+            return linearised_jacobian(
+                self.dynamics, self.control, self._rhs_contracted, t, base, FD_STEP
+            )
         J = np.zeros((n, n, N))
         for j in (*range(2 * m), *range(3 * m, 4 * m)):
             h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
@@ -579,21 +584,3 @@ def build_problem(
         base_bounds=base_bounds,
         **options,
     )
-
-
-def _softplus(x: np.ndarray) -> np.ndarray:
-    return np.logaddexp(0.0, x)
-
-
-def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return 0.5 * (1.0 + np.tanh(0.5 * x))
-
-
-def smooth_clip(x: np.ndarray, lo: np.ndarray, up: np.ndarray, k: float) -> np.ndarray:
-    """Smooth saturation of ``x`` into [lo, up]: x − sp(k(x−up))/k + sp(k(lo−x))/k."""
-    return x - _softplus(k * (x - up)) / k + _softplus(k * (lo - x)) / k
-
-
-def smooth_clip_weights(x, lo, up, k):
-    """∂/∂lo and ∂/∂up of :func:`smooth_clip` (their sum with ∂/∂x is 1)."""
-    return _sigmoid(k * (lo - x)), _sigmoid(k * (x - up))
