@@ -10,11 +10,14 @@ are listed below the table (payload, outcome, time, first attempt).
 Usage::
 
     python benchmarks/bench_certified.py [--tasks ur5-track-gravity ...] [--out FILE]
-                                         [--save DIR]
+                                         [--save DIR] [--repeats K]
 
 ``--save DIR`` also writes each search's result directory, ``DIR/NAME`` (NAME the task's name; what
 ``maxload solve TASK --out DIR/TASK`` writes: ``maxload plot``, ``html`` and
 ``verify`` read it; ``examples/gallery.py --results DIR`` draws from it).
+
+``--repeats K`` times the direct solve and the search K times each and reports the
+medians (and the ratio of the medians); the search's answer is the first run's.
 
 Not part of the test suite; the machine's load moves the times, the ratio less so.
 """
@@ -24,6 +27,7 @@ from __future__ import annotations
 import argparse
 import logging
 import platform
+import statistics
 import time
 from pathlib import Path
 
@@ -44,15 +48,22 @@ DEFAULT_TASKS = (
 )
 
 
-def bench(name: str, save: Path | None = None) -> tuple[str, list[str]]:
+def _timed(fn, repeats: int):
+    """The first result of ``fn()`` and the median wall time of ``repeats`` calls [s]."""
+    times, first = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+        first = out if first is None else first
+    return first, statistics.median(times)
+
+
+def bench(name: str, save: Path | None = None, repeats: int = 1) -> tuple[str, list[str]]:
     """The table row of one task and the lines listing its probes (``save``: result dirs)."""
     task = maxload.load_task(name)
-    t0 = time.perf_counter()
-    d = max_payload_direct(task, DEFAULT_NODES)
-    t_direct = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = maxload.max_payload(task)
-    t_search = time.perf_counter() - t0
+    d, t_direct = _timed(lambda: max_payload_direct(task, DEFAULT_NODES), repeats)
+    res, t_search = _timed(lambda: maxload.max_payload(task), repeats)
     verified = res.solution is not None and maxload.verify(res.solution, task).passed
     if save is not None:
         from maxload.results import write_result
@@ -90,6 +101,7 @@ def main(argv: list[str] | None = None) -> str:
     ap.add_argument("--out", type=Path, help="also write the table to this file")
     ap.add_argument("--log", action="store_true", help="log the search (INFO)")
     ap.add_argument("--save", type=Path, help="write each search's result directory DIR/TASK")
+    ap.add_argument("--repeats", type=int, default=1, help="median of K timings (default 1)")
     args = ap.parse_args(argv)
     if args.log:
         logging.basicConfig(level=logging.INFO, format="%(name)s: %(message)s")
@@ -99,7 +111,8 @@ def main(argv: list[str] | None = None) -> str:
         f"maxload {maxload.__version__}, Pinocchio {pin.__version__}, SciPy {scipy.__version__}, "
         f"Python {platform.python_version()}; direct NLP on {DEFAULT_NODES} nodes. "
         f"Certified: within {100 * CERTIFY_GAP:g} % of the direct limit. Wall times on this "
-        "machine; the ratio is the search's time over the one direct solve's, same run.",
+        "machine; the ratio is the search's time over the one direct solve's, same run"
+        + (f" (medians of {args.repeats} runs each)." if args.repeats > 1 else "."),
         "",
         "| task | direct limit (one solve) | certified search | gap | certified | probes | "
         "time | ratio | verified |",
@@ -107,7 +120,7 @@ def main(argv: list[str] | None = None) -> str:
     ]
     details: list[str] = ["", "Probes:", ""]
     for name in args.tasks:
-        row, probes = bench(name, args.save)
+        row, probes = bench(name, args.save, args.repeats)
         lines.append(row)
         details += probes
         print(row, flush=True)
