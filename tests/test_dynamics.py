@@ -442,3 +442,48 @@ def test_control_callback_receives_z_and_tau0(case1: ReducedDynamics) -> None:
     np.testing.assert_allclose(ev.a, np.einsum("kij,j->ik", seen["Z"], [1.0, 1.0]), rtol=1e-12)
     ref = case1.evaluate(t, q, v, seen["tau0"] + 1.0, derivatives=False)
     np.testing.assert_allclose(ev.a, ref.a, rtol=1e-14)
+
+
+# ------------------------------------------------- second-order terms of the TPBVP Jacobian
+@pytest.mark.parametrize("name", ["wheeled-2link", "tiago-planar-gravity"])
+def test_mass_derivative_and_christoffel_hessian(name: str) -> None:
+    """B = ∂(M w)/∂q against differences of M w, and ∂²(wᵀτ)/∂v² = B + Bᵀ − ∂M/∂q[w]
+    against differences of RNEA's ∂τ/∂v (linear in v, so exact up to rounding)."""
+    task = maxload.load_task(name)
+    dyn = ReducedDynamics(task.robot, task.base_motion, payload=3.0)
+    m = dyn.m
+    rng = np.random.default_rng(9)
+    N = 5
+    t = rng.uniform(0.0, task.final_time, N)
+    q, v, a, w = (rng.uniform(-1.0, 1.0, (m, N)) for _ in range(4))
+    B = dyn.mass_derivative(t, q, w)
+    M0 = dyn.rnea_derivatives(t, q, v, a)[3]
+    h = 1e-6
+    for j in range(m):
+        qp = q.copy()
+        qp[j] += h
+        col = (np.einsum("kij,jk->ki", dyn.rnea_derivatives(t, qp, v, a)[3] - M0, w)) / h
+        np.testing.assert_allclose(B[:, :, j], col, rtol=0, atol=1e-5 * np.abs(B).max())
+    H = B + B.transpose(0, 2, 1) - dyn.mass_along(t, q, w, 1e-7)
+    Dv0 = dyn.rnea_derivatives(t, q, v, a)[1]
+    for j in range(m):
+        vp = v.copy()
+        vp[j] += 1.0
+        Dv = dyn.rnea_derivatives(t, q, vp, a)[1]
+        col = np.einsum("kil,ik->kl", Dv - Dv0, w)  # ∂(wᵀ ∂τ/∂v)/∂v_j, exact: linear in v
+        np.testing.assert_allclose(H[:, :, j], col, rtol=0, atol=1e-7 * np.abs(H).max())
+
+
+def test_rnea_derivatives_give_rnea_and_the_mass_matrix() -> None:
+    task = maxload.load_task("ur5-track-gravity")
+    dyn = ReducedDynamics(task.robot, task.base_motion, payload=5.0)
+    rng = np.random.default_rng(4)
+    t = np.array([0.3, 1.1])
+    q, v, a = (rng.uniform(-1.0, 1.0, (dyn.m, 2)) for _ in range(3))
+    Dq, Dv, tau, M = dyn.rnea_derivatives(t, q, v, a)
+    ev = dyn.evaluate(t, q, v, tau)  # the torques RNEA gave: the accelerations come back
+    np.testing.assert_allclose(ev.a, a, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(M, ev.M, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(Dq, ev.dtau_dq, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(Dv, ev.dtau_dv, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(M, M.transpose(0, 2, 1))

@@ -82,7 +82,9 @@ def mass_derivative(free: tuple[pin.Model, pin.Data], Q: np.ndarray, W: np.ndarr
     return out
 
 
-def mass_along(model: pin.Model, data: pin.Data, Q: np.ndarray, W: np.ndarray, step: float):
+def mass_along(
+    model: pin.Model, data: pin.Data, Q: np.ndarray, W: np.ndarray, step: float
+) -> np.ndarray:
     """M's derivative along w, Σᵢ wᵢ ∂M/∂qᵢ, at N configurations, (N, nv, nv), symmetric.
 
     Central CRBA differences along w/‖w‖∞ with step ``step · max(1, ‖q‖∞)`` [rad or m]
@@ -263,16 +265,8 @@ class ReducedDynamics:
         model, data = robot.model, robot.data
         t = np.atleast_1d(np.asarray(t, dtype=float))
         N = t.size
-        qr, vr, ar = self.base_states(t)
-        # full configurations, velocities and accelerations, one row per node
-        Q = np.empty((N, robot.nq))
-        V = np.empty((N, robot.nv))
-        A = np.zeros((N, robot.nv))
-        Q[:, self._base_q] = qr.T
-        Q[:, self._arm_q] = np.asarray(q_nr).T
-        V[:, self._base_v] = vr.T
-        V[:, self._arm_v] = np.asarray(v_nr).T
-        A[:, self._base_v] = ar.T
+        # full configurations, velocities and accelerations (arm's zero), one row per node
+        Q, V, A = self._stacks(t, q_nr, v_nr, None)
         arm = self._arm_sel
         nv = robot.nv
         rnea, crba = pin.rnea, pin.crba
@@ -350,20 +344,24 @@ class ReducedDynamics:
                 out.base_force = T[:, base_v].T.copy()
         return out
 
-    def _stacks(self, t: np.ndarray, q_nr: np.ndarray, v_nr: np.ndarray, a_nr: np.ndarray):
-        """(N, nq), (N, nv), (N, nv) node stacks: the base's prescribed motion and the arm's."""
+    def _stacks(
+        self, t: np.ndarray, q_nr: np.ndarray, v_nr: np.ndarray, a_nr: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(N, nq), (N, nv), (N, nv) node stacks: the base's prescribed motion and the arm's
+        (``a_nr`` None: zero arm accelerations)."""
         robot = self.robot
         t = np.atleast_1d(np.asarray(t, dtype=float))
         qr, vr, ar = self.base_states(t)
         Q = np.empty((t.size, robot.nq))
         V = np.empty((t.size, robot.nv))
-        A = np.empty((t.size, robot.nv))
+        A = np.zeros((t.size, robot.nv))
         Q[:, self._base_q] = qr.T
         Q[:, self._arm_q] = np.asarray(q_nr).T
         V[:, self._base_v] = vr.T
         V[:, self._arm_v] = np.asarray(v_nr).T
         A[:, self._base_v] = ar.T
-        A[:, self._arm_v] = np.asarray(a_nr).T
+        if a_nr is not None:
+            A[:, self._arm_v] = np.asarray(a_nr).T
         return Q, V, A
 
     def rnea_derivatives(
@@ -415,14 +413,16 @@ class ReducedDynamics:
         arm = self._arm_sel
         return mass_derivative(self._free, Q, W)[:, arm][:, :, arm]
 
-    def mass_along(self, t: np.ndarray, q_nr: np.ndarray, w: np.ndarray, step: float):
+    def mass_along(self, t: np.ndarray, q_nr: np.ndarray, w: np.ndarray, step: float) -> np.ndarray:
         """Σᵢ wᵢ ∂M_nr,nr/∂qᵢ at N nodes for arm vectors w (m, N), (N, m, m) [kg·m²/rad]
         (:func:`mass_along`, relative step ``step``)."""
         Q, W = self._weights(t, q_nr, w)
         arm = self._arm_sel
         return mass_along(self.robot.model, self.robot.data, Q, W, step)[:, arm][:, :, arm]
 
-    def _weights(self, t, q_nr, w):
+    def _weights(
+        self, t: np.ndarray, q_nr: np.ndarray, w: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Full configurations (N, nq) and arm weights w put in full velocity rows (N, nv)."""
         Q = self._stacks(t, q_nr, w, w)[0]
         W = np.zeros((Q.shape[0], self.robot.nv))

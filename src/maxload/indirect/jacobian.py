@@ -24,8 +24,8 @@ therefore taken at the *base* accelerations a and corrected by B:
   perturbed right-hand side, O(δ) in the column: the order of the forward
   difference itself.  Its ∂τ/∂v, contracted with λ, is the column
   ∂²S/∂q∂v of S's Hessian;
-* a **v column** needs no derivative pass: τ₀ moves by δ ∂τ/∂v (to second
-  order), M, Z and λ do not change, ∇_q S moves by δ ∂²S/∂q∂v (from the q columns)
+* a **v column** needs no derivative pass: τ₀ moves by δ ∂τ/∂v (up to O(δ²)),
+  M, Z and λ do not change, ∇_q S moves by δ ∂²S/∂q∂v (from the q columns)
   and ∇_v S by δ ∂²S/∂v², the Hessian of λᵀ C(q, v) v, which the Christoffel
   symbols of M give as B + Bᵀ − ∂M/∂q[λ] (∂M/∂q[λ], M's derivative along λ, is a
   central CRBA difference per node);
@@ -56,8 +56,9 @@ def _contracted(Dq, Dv, lam, B, da):
     return -cq, -np.einsum("kil,ik->lk", Dv, lam)
 
 
-def _accel(Z, u, tau0):
-    return np.einsum("kij,jk->ik", Z, u - tau0)
+def _accel(Z, u, tau):
+    """Z (u − τ) at every node: Z (N, m, m), u and τ (m, N) → (m, N)."""
+    return np.einsum("kij,jk->ik", Z, u - tau)
 
 
 def linearised_jacobian(
@@ -101,7 +102,7 @@ def linearised_jacobian(
     Sv = np.einsum("kil,ik->kl", ev.dtau_dv, lam)  # ∇_v S, (N, m)
     Hqv = np.empty((N, m, m))  # ∂²S/∂q_i∂v_j [k, i, j]
     for j in range(m):
-        # q column: M, Z, τ₀ and ∂τ/∂x from one derivative pass at (q + δ, v, a)
+        # q column: M, Z, RNEA at a and ∂τ/∂x from one derivative pass at (q + δ, v, a)
         h = step * np.maximum(1.0, np.abs(q[j]))
         qp = q.copy()
         qp[j] += h
