@@ -17,7 +17,7 @@ Usage::
 ``verify`` read it; ``examples/gallery.py --results DIR`` draws from it).
 
 ``--repeats K`` times the direct solve and the search K times each and reports the
-medians (and the ratio of the medians); the search's answer is the first run's.
+medians (and the ratio of the medians); the answer is the last run's (they are the same).
 
 Not part of the test suite; the machine's load moves the times, the ratio less so.
 """
@@ -27,12 +27,11 @@ from __future__ import annotations
 import argparse
 import logging
 import platform
-import statistics
-import time
 from pathlib import Path
 
 import pinocchio as pin
 import scipy
+from run_benchmarks import median_time  # benchmarks/ is on sys.path when run as a script
 
 import maxload
 from maxload.direct import DEFAULT_NODES
@@ -48,22 +47,11 @@ DEFAULT_TASKS = (
 )
 
 
-def _timed(fn, repeats: int):
-    """The first result of ``fn()`` and the median wall time of ``repeats`` calls [s]."""
-    times, first = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-        first = out if first is None else first
-    return first, statistics.median(times)
-
-
 def bench(name: str, save: Path | None = None, repeats: int = 1) -> tuple[str, list[str]]:
     """The table row of one task and the lines listing its probes (``save``: result dirs)."""
     task = maxload.load_task(name)
-    d, t_direct = _timed(lambda: max_payload_direct(task, DEFAULT_NODES), repeats)
-    res, t_search = _timed(lambda: maxload.max_payload(task), repeats)
+    t_direct, d = median_time(lambda: max_payload_direct(task, DEFAULT_NODES), repeats)
+    t_search, res = median_time(lambda: maxload.max_payload(task), repeats)
     verified = res.solution is not None and maxload.verify(res.solution, task).passed
     if save is not None:
         from maxload.results import write_result
