@@ -460,15 +460,13 @@ class PMPProblem:
         n = 4 * m
         N = t.size
         recalled = self._recall(t, y)
-        if recalled is None:
-            base = self._evaluate(t, y)
-            f0 = self._rhs_from(*base)
-        else:
-            base, f0 = recalled
+        base = self._evaluate(t, y) if recalled is None else recalled[0]
         if self.jacobian_method == "linearised" and self._reuse_mass and self.base_bounds is None:
+            # its own f0, through the same products as its columns
             return linearised_jacobian(
                 self.dynamics, self.control, self._rhs_contracted, t, base, FD_STEP
             )
+        f0 = self._rhs_from(*base) if recalled is None else recalled[1]
         J = np.zeros((n, n, N))
         for j in (*range(2 * m), *range(3 * m, 4 * m)):
             h = FD_STEP * np.maximum(1.0, np.abs(y[j]))
