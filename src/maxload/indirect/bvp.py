@@ -21,7 +21,9 @@ fails (and ``continuation`` is on), the cold-start ladder of
 :mod:`maxload.indirect.cold` runs (the min-cost direct guess, staged tolerances,
 gravity and payload homotopies, the smoothed saturation), and when that fails too a
 continuation: the control weight R raised (smoother, less saturated), then lowered to
-the task's value, each stage from the last.  Stiff problems: :func:`~.mesh.grade_guess`.
+the task's value, each stage from the last (the ``"R descent"`` of
+:mod:`~maxload.indirect.continuation` instead starts from a direct guess at a raised R).
+Stiff problems: :func:`~.mesh.grade_guess`.
 """
 
 from __future__ import annotations
@@ -38,6 +40,12 @@ import numpy as np
 from maxload.base_motion import quintic
 from maxload.errors import InvalidValueError
 from maxload.indirect.cold import cold_ladder
+from maxload.indirect.continuation import (  # noqa: F401  (re-exported from their old home)
+    R_CONTINUATION,
+    SHARPNESS_STEPS,
+    r_descent,
+    sharpness_steps,
+)
 from maxload.indirect.control import _control_on, solution_control, solution_cost  # noqa: F401
 from maxload.indirect.mesh import (  # noqa: F401  (re-exported from their old home)
     BC_TOLERANCE,
@@ -57,7 +65,7 @@ from maxload.indirect.mesh import (  # noqa: F401  (re-exported from their old h
     rescale_guess,
 )
 from maxload.indirect.pmp import PMPProblem, build_problem
-from maxload.indirect.status import TPBVPStatus
+from maxload.indirect.status import TPBVPStatus, final_state_error
 from maxload.trajectory import Trajectory, same_time, short_repr
 
 if TYPE_CHECKING:
@@ -73,13 +81,12 @@ MAX_NODES = 1_000
 #: coarse start ends on a smaller mesh: Case 1 at 10 kg ends on 80 nodes from 21 and on 114
 #: from 41 (0.11 s against 0.15 s), at 23.875 kg on 150 against 274.
 INITIAL_NODES = 21
-#: Factors by which R is raised at the start of a continuation.
-R_CONTINUATION = (1e4, 1e3, 1e2, 1e1, 1.0)
 #: Ways to solve one TPBVP (see :func:`solve_problem`); the robust search retries a failed
 #: warm start with the others, in this order.
-STRATEGIES = ("warm start", "smoothed saturation", "fine mesh", "R continuation", "direct guess")
-#: Smoothed-saturation continuation: sharpness × mean stall torque at each stage [1].
-SHARPNESS_STEPS = (10.0, 100.0, 1e3, 1e4)
+STRATEGIES = (
+    *("warm start", "smoothed saturation", "fine mesh", "R continuation", "direct guess"),
+    "R descent",
+)
 #: Fine-mesh strategy: this factor on the largest mesh solve_bvp may build [1].
 FINE_MAX_NODES_FACTOR = 3
 
@@ -259,28 +266,6 @@ def initial_guess(problem: PMPProblem, nodes: int | None = None) -> tuple[np.nda
     return t, y
 
 
-def final_state_error(problem: PMPProblem, yb: np.ndarray, Wp, Wv) -> float:
-    """Eq. 33: ½‖q(t_f) − q_f‖²_Wp + ½‖v(t_f) − v_f‖²_Wv."""
-    m = problem.m
-    dq = yb[:m] - problem.xf[:m]
-    dv = yb[m : 2 * m] - problem.xf[m:]
-    Wp = np.diag(np.broadcast_to(np.asarray(Wp, float), (m,))) if np.ndim(Wp) < 2 else Wp
-    Wv = np.diag(np.broadcast_to(np.asarray(Wv, float), (m,))) if np.ndim(Wv) < 2 else Wv
-    return float(0.5 * dq @ Wp @ dq + 0.5 * dv @ Wv @ dv)
-
-
-def sharpness_steps(problem: PMPProblem) -> list[float]:
-    """The sharpness values [1/(N·m)] of the smoothed-saturation continuation.
-
-    :data:`SHARPNESS_STEPS` divided by the mean stall torque: the smooth clip
-    of :func:`maxload.indirect.pmp.smooth_clip` rounds each bound over a torque band of
-    about 1/sharpness, i.e. over 10 %, 1 %, 0.1 % and 0.01 % of the stall
-    torque; the continuation ends with the exact clip of Eq. 32.
-    """
-    k1 = float(np.mean(problem.bounds.k1))
-    return [c / k1 for c in SHARPNESS_STEPS]
-
-
 def solve_problem(
     problem: PMPProblem,
     guess: tuple[np.ndarray, np.ndarray] | None = None,
@@ -293,6 +278,7 @@ def solve_problem(
     strategy: str = "warm start",
     time_limit: float = SOLVE_TIME_LIMIT,
     ladder: Callable | None = None,
+    r_factor: float = 1.0,
 ) -> tuple[object, list[dict]]:
     """Run solve_bvp on a PMP problem with one of the :data:`STRATEGIES`.
 
@@ -318,7 +304,11 @@ def solve_problem(
         (the guess on :func:`refine_guess`'s mesh, more nodes allowed), ``"R
         continuation"`` (R × :data:`R_CONTINUATION` down to the task's R, from
         the guess) or ``"direct guess"`` (one solve from the guess, which the
-        caller built from a direct solution, then the R-continuation from it).
+        caller built from a direct solution, then the R-continuation from it) or ``"R
+        descent"`` (the guess is one of the problem with R × ``r_factor``, solved there
+        first and carried down to the task's R in adaptive steps,
+        :func:`~maxload.indirect.continuation.r_descent`, each stage allowed
+        :data:`FINE_MAX_NODES_FACTOR` × ``max_nodes`` nodes).
     time_limit
         Wall-time limit of each solve_bvp call [s]; a call past it stops with
         status 5 (solve_bvp has no limit of its own, and a Newton iteration that
@@ -328,6 +318,8 @@ def solve_problem(
         ``ladder((t, y), solve, tol, attempts, smoothed) -> (res, ok)``
         (:func:`maxload.indirect.cold.cold_ladder` bound to the task), run when the
         first cold attempt fails and ``continuation`` is on.
+    r_factor
+        ``"R descent"`` only: the factor on R of the problem the guess belongs to [1].
 
     Returns
     -------
@@ -393,6 +385,9 @@ def solve_problem(
                 t, y = res.x, res.y
         return res
 
+    if strategy == "R descent" and guess is not None:
+        nodes = max_nodes * FINE_MAX_NODES_FACTOR
+        return r_descent(problem, guess, r_factor, attempt, max_nodes=nodes)[0], attempts
     cold = guess is None
     if cold:
         guess = initial_guess(problem)
@@ -444,6 +439,7 @@ def solve_tpbvp(
     analytic_jacobian: bool = True,
     bounds: bool = True,
     strategy: str = "warm start",
+    r_factor: float = 1.0,
 ) -> TPBVPResult:
     """Solve the maximum-payload TPBVP of §4.1 for one payload.
 
@@ -474,6 +470,9 @@ def solve_tpbvp(
         One of :data:`STRATEGIES` (see :func:`solve_problem`).  With
         ``"fine mesh"`` a previous result's full mesh is refined (not coarsened
         to ``warm_nodes``).
+    r_factor
+        ``"R descent"``: the guess belongs to the problem with R × ``r_factor`` (a
+        direct solution's guess is built in that problem's scaling) [1].
 
     Returns
     -------
@@ -496,7 +495,8 @@ def solve_tpbvp(
         else:  # a stiff problem's layers from the solution's own interpolant
             g = grade_guess(problem, g, sol=guess.raw.sol)
     elif hasattr(guess, "tpbvp_guess"):
-        g = guess.tpbvp_guess(problem)
+        raised = strategy == "R descent" and r_factor != 1.0
+        g = guess.tpbvp_guess(problem.with_options(R=problem.R * r_factor) if raised else problem)
     elif guess is not None:
         g = guess
     eps = task.accuracy.epsilon
@@ -517,6 +517,7 @@ def solve_tpbvp(
         accept=accept,
         strategy=strategy,
         ladder=ladder,
+        r_factor=r_factor,
     )
     out = package_result(task, problem, res, attempts, payload, time.perf_counter() - t_start)
     problem.forget()  # the result keeps the problem for torque(), not its last evaluations

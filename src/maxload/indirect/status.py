@@ -9,6 +9,12 @@ an ``IntEnum``, so it compares equal to (and serialises as) its integer.
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from maxload.indirect.pmp import PMPProblem
 
 
 class TPBVPStatus(IntEnum):
@@ -56,4 +62,14 @@ MESSAGES: dict[TPBVPStatus, str] = {
 }
 
 
-__all__ = ["MESSAGES", "TPBVPStatus"]
+def final_state_error(problem: PMPProblem, yb: np.ndarray, Wp, Wv) -> float:
+    """Eq. 33: ½‖q(t_f) − q_f‖²_Wp + ½‖v(t_f) − v_f‖²_Wv (a converged solve's acceptance)."""
+    m = problem.m
+    dq = yb[:m] - problem.xf[:m]
+    dv = yb[m : 2 * m] - problem.xf[m:]
+    Wp = np.diag(np.broadcast_to(np.asarray(Wp, float), (m,))) if np.ndim(Wp) < 2 else Wp
+    Wv = np.diag(np.broadcast_to(np.asarray(Wv, float), (m,))) if np.ndim(Wv) < 2 else Wv
+    return float(0.5 * dq @ Wp @ dq + 0.5 * dv @ Wv @ dv)
+
+
+__all__ = ["MESSAGES", "TPBVPStatus", "final_state_error"]

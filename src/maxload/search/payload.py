@@ -90,6 +90,7 @@ from maxload.search.outcomes import (
 from maxload.search.probe import (
     BASE_BOUND_TOLERANCE,
     DIRECT_GUESS,
+    R_DESCENT,
     RETRY_STRATEGIES,
     check_solution,
     evaluate_probe,
@@ -210,8 +211,8 @@ class _Prober:
         ``resumed``: certification's resumed search; ``confirm``: a failure tried
         again from the best solution; ``first``: ``"warm start"``, ``"direct guess"``
         or ``"proof"`` (not solved); ``scout``: direct bracketing's way down, no
-        retries but the refinement of a verification failure (a failure is confirmed
-        later).
+        retries but the refinement of a verification failure and the R descent (a
+        failure is confirmed later).
         """
         b = self.bracket
         key = (round(mp, REPLAY_DECIMALS), None if b.best is None else float(b.best))
@@ -231,9 +232,12 @@ class _Prober:
             or (confirm and gap <= NEAR_JUMPS * b.accuracy + GRID_TOLERANCE)
             or resumed
         )
-        single = scout or self._above_direct(mp, resumed)
-        if single:  # a verification failure refined, nothing else (evaluate_probe's single)
-            retries: tuple[str, ...] = tuple(r for r in self.strategies if r == "fine mesh")
+        above = self._above_direct(mp, resumed)
+        single = scout or above
+        if single:  # a verification failure refined (evaluate_probe's single), and on the
+            # way down a failure's R descent: the direct guess's one alternative there
+            kept = ("fine mesh",) if above else ("fine mesh", R_DESCENT)
+            retries: tuple[str, ...] = tuple(r for r in self.strategies if r in kept)
         elif near:
             retries = self.strategies
         else:  # farther up: only the direct guess before it counts as not converged

@@ -15,9 +15,16 @@ warm-started payload steps from the best feasible solution (:func:`payload_steps
 a homotopy in m_p); a multi-arc TPBVP warm-started from the best feasible solution
 (:func:`maxload.indirect.multiarc.solve_multiarc`, see :func:`multi_arc_applies`); a
 smoothed saturation whose sharpness is raised back to the exact clip; a finer
-initial mesh with more nodes; continuation in R from 10⁴ R down; and a guess
+initial mesh with more nodes; continuation in R from 10⁴ R down; a guess
 built from the direct solution at that payload
-(:func:`maxload.direct.warm_start.guess_from_direct`).
+(:func:`maxload.direct.warm_start.guess_from_direct`); and the R descent
+(:func:`descent_guess`, :func:`maxload.indirect.continuation.r_descent`): the
+min-cost direct solution of the task with R raised, its TPBVP solved there and
+carried down to the task's R.  The R descent is also the one retry of direct
+bracketing's way down, after its direct guess fails: near the limit of a stiff
+arm (``tiago-planar-gravity`` from 15.06 to 15.8 kg, where every other start
+failed) the raised-R problem converges from its own direct guess and the descent
+arrives at the task's R.
 
 The payload steps come first: the failed warm start's own guess, reached in
 smaller steps, at the price of two to four warm solves (on the real arms each of
@@ -41,6 +48,7 @@ the residual control asks for removes them.  Every attempt is logged in
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Sequence
@@ -48,6 +56,7 @@ from collections.abc import Sequence
 import maxload.direct as direct_method
 from maxload.errors import InvalidValueError
 from maxload.indirect.bvp import STRATEGIES, TPBVPResult, solve_tpbvp
+from maxload.indirect.continuation import R_DESCENT_START
 from maxload.indirect.multiarc import solve_multiarc
 from maxload.search.outcomes import (
     BASE_OVER,
@@ -73,6 +82,9 @@ DIRECT_GUESS = "direct guess"
 MULTI_ARC = "multi-arc"
 #: The retry by warm-started payload steps from the best solution (:func:`payload_steps`).
 PAYLOAD_STEPS = "payload steps"
+#: The retry from the direct solution at a raised R, carried down to the task's R
+#: (:func:`descent_guess`).
+R_DESCENT = "R descent"
 #: :func:`payload_steps`: the first step is this fraction of the way [1] ...
 FIRST_STEP = 0.5
 #: ... a failed step is halved, down to this fraction of the way [1].
@@ -87,9 +99,10 @@ RETRY_STRATEGIES = (
     "fine mesh",
     "R continuation",
     DIRECT_GUESS,
+    R_DESCENT,
 )
 #: Every strategy ``retries`` of :func:`evaluate_probe` accepts.
-PROBE_STRATEGIES = (*STRATEGIES, MULTI_ARC, PAYLOAD_STEPS)
+PROBE_STRATEGIES = (*STRATEGIES, MULTI_ARC, PAYLOAD_STEPS)  # R_DESCENT is one of STRATEGIES
 #: The first attempts a probe can make (``first`` of :func:`evaluate_probe`).
 FIRST_ATTEMPTS = ("warm start", DIRECT_GUESS)
 #: Status of an attempt that was not solved (the direct method had no guess).
@@ -140,6 +153,24 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
             return res
         log.info("min-cost direct NLP at %.4g kg failed; the max-payload NLP's guess", payload)
     return direct.at(payload)
+
+
+def descent_guess(task: Task, payload: float, direct: DirectLimit | None):
+    """The direct solution a probe's ``"R descent"`` starts from, or None.
+
+    The min-cost direct NLP at ``payload`` of the task with R ×
+    :data:`~maxload.indirect.continuation.R_DESCENT_START` (the TPBVP solved from it
+    is that problem's, then carried down to the task's R), under the same conditions
+    as :func:`direct_guess`'s min-cost NLP: the package has it, and the NLP and the
+    TPBVP are the same problem.  None otherwise, or when the NLP fails.
+    """
+    solver = getattr(direct_method, MIN_COST_SOLVER, None)
+    same = task.base_actuators is None or task.solver.base_constraint == "pmp"
+    if direct is None or solver is None or not same:
+        return None
+    raised = dataclasses.replace(task, R=task.R * R_DESCENT_START)
+    res = solver(raised, payload, warm_start=direct.guess_start)
+    return res if getattr(res, "success", False) else None
 
 
 def payload_steps_apply(
@@ -338,7 +369,8 @@ def evaluate_probe(
         of ``retries`` only ``"fine mesh"`` after a verification failure is tried
         (a converged solution refined: on wheeled-3link-strong the way down's
         verification failures at 29.875, 29.625 and 29.125 kg sent the search 1.75 kg
-        below the limit, where one refinement each, 1–2 s, would have passed).
+        below the limit, where one refinement each, 1–2 s, would have passed), and
+        :data:`R_DESCENT` after a failure to converge, when it is among ``retries``.
     budget : float or None [s]
         No retry starts once the probe has taken this long (:func:`retry_budget`; the
         message says so); None: every retry runs.
@@ -366,6 +398,8 @@ def evaluate_probe(
             sol = solve_multiarc(task, payload, g)
         elif strategy == PAYLOAD_STEPS:
             sol, steps = payload_steps(task, payload, g)
+        elif strategy == R_DESCENT:
+            sol = solve_tpbvp(task, payload, g, strategy=R_DESCENT, r_factor=R_DESCENT_START)
         else:
             # Fig. 1: a warm-started probe that fails counts as a failure (no
             # R-continuation); the cold first probe uses the continuation to get started.
@@ -390,7 +424,7 @@ def evaluate_probe(
         )
         if steps is not None:
             attempts[-1]["payloads"] = steps
-        if strategy == DIRECT_GUESS and getattr(g, "nodes", None) is not None:
+        if strategy in (DIRECT_GUESS, R_DESCENT) and getattr(g, "nodes", None) is not None:
             attempts[-1]["guess_nodes"] = int(g.nodes)  # the direct NLP's mesh
         return sol, outcome, msg, ver, ratio
 
@@ -410,7 +444,7 @@ def evaluate_probe(
         tried = at is not None
         order = retry_order(retries, outcome, direct_first=direct_first, direct_tried=tried)
         if single and outcome != VERIFICATION_FAILED:
-            order = []
+            order = [r for r in order if r == R_DESCENT]
         while order:
             spent = time.perf_counter() - t0
             if budget is not None and spent > budget:
@@ -433,11 +467,12 @@ def evaluate_probe(
                 or not payload_steps_apply(guess, payload, final_time)
             ):
                 continue
-            if strategy == "direct guess":
+            if strategy in (DIRECT_GUESS, R_DESCENT):
                 if direct is None or final_time is not None:
                     continue
                 ta = time.perf_counter()
-                g = direct_guess(task, payload, direct)
+                build = direct_guess if strategy == DIRECT_GUESS else descent_guess
+                g = build(task, payload, direct)
                 if g is None:
                     attempts.append(
                         {
