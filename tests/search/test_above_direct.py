@@ -84,3 +84,10 @@ def test_without_a_direct_limit_nothing_changes(calls) -> None:
     prober.direct = SimpleNamespace(result=None, payload=None, bound=float("inf"))
     prober.evaluate(10.125)  # less than 2e above the best: every retry, as before
     assert calls == [(10.125, RETRY_STRATEGIES, False)]
+
+
+def test_the_way_down_keeps_the_r_descent(calls) -> None:
+    # direct bracketing's scouts below the direct maximum: the refinement of a
+    # verification failure and the R descent, nothing else
+    _prober().evaluate(9.5, scout=True, first="direct guess")
+    assert calls == [(9.5, ("fine mesh", "R descent"), True)]

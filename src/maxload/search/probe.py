@@ -164,13 +164,19 @@ def descent_guess(task: Task, payload: float, direct: DirectLimit | None):
     as :func:`direct_guess`'s min-cost NLP: the package has it, and the NLP and the
     TPBVP are the same problem.  None otherwise, or when the NLP fails.
     """
-    solver = getattr(direct_method, MIN_COST_SOLVER, None)
-    same = task.base_actuators is None or task.solver.base_constraint == "pmp"
-    if direct is None or solver is None or not same:
+    if direct is None or not descent_applies(task):
         return None
+    solver = getattr(direct_method, MIN_COST_SOLVER)
     raised = dataclasses.replace(task, R=task.R * R_DESCENT_START)
     res = solver(raised, payload, warm_start=direct.guess_start)
     return res if getattr(res, "success", False) else None
+
+
+def descent_applies(task: Task) -> bool:
+    """Whether a probe's ``"R descent"`` is tried: the min-cost NLP exists and is the TPBVP's
+    problem (no base-drive bound, or the bound inside the PMP; see :func:`direct_guess`)."""
+    same = task.base_actuators is None or task.solver.base_constraint == "pmp"
+    return same and getattr(direct_method, MIN_COST_SOLVER, None) is not None
 
 
 def payload_steps_apply(
@@ -469,6 +475,8 @@ def evaluate_probe(
                 continue
             if strategy in (DIRECT_GUESS, R_DESCENT):
                 if direct is None or final_time is not None:
+                    continue
+                if strategy == R_DESCENT and not descent_applies(task):
                     continue
                 ta = time.perf_counter()
                 build = direct_guess if strategy == DIRECT_GUESS else descent_guess
