@@ -30,6 +30,7 @@ STAGED_FIRST = (
     "gravity homotopy",
     "payload homotopy",
     "smoothed saturation",
+    "R descent",
 )
 
 
@@ -102,8 +103,8 @@ def test_the_min_cost_guess_is_the_first_rung() -> None:
 def test_every_rung_alone_reaches_the_same_extremal(case1, reference) -> None:
     problem = build_problem(case1, PAYLOAD)
 
-    def solve(prob, t, y, name, stage, tol=None):
-        res = _run(prob, t, y, tol or 1e-3, 1000, True, SOLVE_TIME_LIMIT)
+    def solve(prob, t, y, name, stage, tol=None, factor=1.0, nodes=None):
+        res = _run(prob, t, y, tol or 1e-3, nodes or 1000, True, SOLVE_TIME_LIMIT)
         return res, res.status == TPBVPStatus.CONVERGED
 
     for rung in cold.RUNGS:
@@ -139,3 +140,19 @@ def test_a_failed_cold_start_records_the_ladder(case1) -> None:
     assert attempts[1]["strategy"] == "min-cost direct" and attempts[1]["stage"] == "direct NLP"
     assert {"status", "success", "nodes", "time"} <= set(attempts[1])
     assert all("tol" in a for a in attempts if a["stage"] != "direct NLP")
+
+
+def test_the_r_descent_rung_is_recorded_stage_by_stage(case1) -> None:
+    """The last rung: the raised-R NLP, then each stage of R on the way down, recorded."""
+    problem = build_problem(case1, PAYLOAD)
+    ladder = functools.partial(cold.cold_ladder, case1, problem, PAYLOAD, rungs=("R descent",))
+    res, attempts = solve_problem(problem, None, max_nodes=30, ladder=ladder)
+    assert cold.RUNGS[-1] == "R descent"
+    assert attempts[1]["strategy"] == "R descent" and attempts[1]["stage"] == "direct NLP"
+    assert attempts[1]["success"]
+    stages = attempts[2:]
+    assert all(a["strategy"] == "R descent" for a in stages)
+    factors = [a["R_factor"] for a in stages]
+    assert factors[0] == cold.R_DESCENT_START and factors[-1] == 1.0
+    assert stages[-1]["success"] and res.status == TPBVPStatus.CONVERGED
+    assert stages[-1]["nodes"] > 30  # a stage may build more than the first attempt's mesh

@@ -118,3 +118,23 @@ def test_r_descent_reaches_the_task_solution(name: str, payload: float) -> None:
     assert abs(sol.cost - ref.cost) <= COST_RTOL * abs(ref.cost)
     # the raised problem's optimum costs more (R weighs the same torques more)
     assert raised.cost > sol.cost
+
+
+def test_raised_problem_is_the_task_with_r_raised() -> None:
+    # the UR5 task keeps its joint limits as a barrier whose weight is set relative to R
+    task = maxload.load_task("ur5-track-gravity")
+    problem = build_problem(task, 10.0)
+    assert problem.limit_penalty is not None
+    mine = continuation.raised_problem(problem, 10.0)
+    theirs = build_problem(dataclasses.replace(task, R=task.R * 10.0), 10.0)
+    np.testing.assert_allclose(mine.R, theirs.R, rtol=1e-15)
+    np.testing.assert_allclose(mine.limit_penalty.weight, theirs.limit_penalty.weight, rtol=1e-12)
+    assert mine.limit_penalty.weight == pytest.approx(10.0 * problem.limit_penalty.weight)
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, problem.final_time, 5)
+    y = rng.normal(size=(4 * problem.m, t.size))
+    np.testing.assert_allclose(mine.rhs(t, y), theirs.rhs(t, y), rtol=1e-10, atol=1e-10)
+    plain = build_problem(maxload.load_task("single-link"), 1.0)  # no barrier: R alone
+    doubled = continuation.raised_problem(plain, 2.0)
+    assert plain.limit_penalty is None and doubled.limit_penalty is None
+    np.testing.assert_array_equal(doubled.R, 2.0 * plain.R)

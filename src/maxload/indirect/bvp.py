@@ -44,6 +44,7 @@ from maxload.indirect.continuation import (  # noqa: F401  (re-exported from the
     R_CONTINUATION,
     SHARPNESS_STEPS,
     r_descent,
+    raised_problem,
     sharpness_steps,
 )
 from maxload.indirect.control import _control_on, solution_control, solution_cost  # noqa: F401
@@ -415,8 +416,9 @@ def solve_problem(
         return res, attempts
     if cold and ladder is not None and strategy == "warm start":
 
-        def solve(prob, t, y, name, stage, tol=None):
-            return attempt(prob, t, y, stage, name=name, stage_tol=tol)
+        def solve(prob, t, y, name, stage, tol=None, factor=1.0, nodes=None):
+            n = max_nodes if nodes is None else nodes
+            return attempt(prob, t, y, stage, factor, nodes=n, name=name, stage_tol=tol)
 
         def smoothed_rung(t, y):
             return smoothed(t, y, name="smoothed saturation")
@@ -496,7 +498,7 @@ def solve_tpbvp(
             g = grade_guess(problem, g, sol=guess.raw.sol)
     elif hasattr(guess, "tpbvp_guess"):
         raised = strategy == "R descent" and r_factor != 1.0
-        g = guess.tpbvp_guess(problem.with_options(R=problem.R * r_factor) if raised else problem)
+        g = guess.tpbvp_guess(raised_problem(problem, r_factor) if raised else problem)
     elif guess is not None:
         g = guess
     eps = task.accuracy.epsilon

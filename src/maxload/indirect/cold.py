@@ -23,6 +23,11 @@ rung's converged solution and each solve recorded as an attempt:
    solution on coarsened to the task's ``warm_nodes``.
 5. ``"smoothed saturation"``: the smooth clip's sharpness raised to the exact clip
    (:func:`maxload.indirect.bvp.solve_problem`'s strategy), from the quintic.
+6. ``"R descent"``: the min-cost direct guess of the task with R raised
+   (:data:`~maxload.indirect.continuation.R_DESCENT_START`), its TPBVP solved there and
+   carried down to the task's R (:func:`maxload.indirect.continuation.r_descent`): the
+   costliest rung (ten solves or more), and the one that converges near the limit of
+   a stiff arm where the others fail (``tiago-planar-gravity`` at 15.8 kg).
 
 If every rung fails the caller falls back to the R-continuation it always ran.
 """
@@ -37,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from maxload.indirect.continuation import R_DESCENT_START, r_descent, raised_problem
 from maxload.indirect.mesh import coarsen_guess, grade_guess
 from maxload.indirect.pmp import PMPProblem, build_problem
 
@@ -63,14 +69,19 @@ RUNGS = (
     "gravity homotopy",
     "payload homotopy",
     "smoothed saturation",
+    "R descent",
 )
+#: Each R-descent stage may build this many times the task's largest mesh [1] (the
+#: search's ``"fine mesh"`` factor: TIAGo at 15.3 kg ends on 1691 nodes).
+DESCENT_NODES_FACTOR = 3
 
 #: Cold-guess providers by name: ``provider(task, payload, final_time) -> (guess, record)``,
 #: ``guess`` an object with ``tpbvp_guess(problem)`` (None when it failed), ``record`` a
 #: dict of what it did (status, success, nodes, time) for the attempts list.
 COLD_GUESS_PROVIDERS: dict[str, Callable[..., tuple[Any, dict]]] = {}
 
-#: ``solve(prob, t, y, strategy, stage, tol=None) -> (res, ok)``: one recorded solve_bvp call.
+#: ``solve(prob, t, y, strategy, stage, tol=None, factor=1.0, nodes=None) -> (res, ok)``: one
+#: recorded solve_bvp call (``factor``: R's, recorded; ``nodes``: its largest mesh).
 Solve = Callable[..., tuple[Any, bool]]
 
 
@@ -117,6 +128,34 @@ def _min_cost(ctx: _Ladder) -> tuple[Any, bool]:
         return None, False
     t, y = grade_guess(ctx.problem, guess.tpbvp_guess(ctx.problem))
     return ctx.solve(ctx.problem, t, y, "min-cost direct", "from the NLP")
+
+
+def _descent(ctx: _Ladder) -> tuple[Any, bool]:
+    provider = COLD_GUESS_PROVIDERS.get("min-cost direct")
+    if provider is None:
+        return None, False
+    t_start = time.perf_counter()
+    raised = dataclasses.replace(ctx.task, R=ctx.task.R * R_DESCENT_START)
+    guess, record = provider(raised, ctx.payload, ctx.problem.final_time)
+    ctx.attempts.append(
+        {
+            "strategy": "R descent",
+            "stage": "direct NLP",
+            "R_factor": R_DESCENT_START,
+            **record,
+            "time": record.get("time", time.perf_counter() - t_start),
+        }
+    )
+    if guess is None:
+        return None, False
+    guess_y = guess.tpbvp_guess(raised_problem(ctx.problem, R_DESCENT_START))
+
+    def attempt(prob, t, y, stage, factor, nodes=None):
+        return ctx.solve(prob, t, y, "R descent", f"R x {factor:.4g}", factor=factor, nodes=nodes)
+
+    nodes = DESCENT_NODES_FACTOR * ctx.task.solver.max_nodes
+    res, ok = r_descent(ctx.problem, guess_y, R_DESCENT_START, attempt, max_nodes=nodes)
+    return (res, ok) if ok else (None, False)
 
 
 def _homotopy(ctx: _Ladder, name: str, problems: list[tuple[PMPProblem, str]]) -> tuple[Any, bool]:
@@ -186,6 +225,7 @@ _RUNG_FUNCTIONS: dict[str, Callable[[_Ladder], tuple[Any, bool]]] = {
     "gravity homotopy": _gravity,
     "payload homotopy": _payload,
     "smoothed saturation": _smoothed,
+    "R descent": _descent,
 }
 
 
@@ -240,6 +280,7 @@ def cold_ladder(
 
 __all__ = [
     "COLD_GUESS_PROVIDERS",
+    "DESCENT_NODES_FACTOR",
     "GRAVITY_STEPS",
     "PAYLOAD_STEPS",
     "RUNGS",

@@ -4,7 +4,8 @@ Both follow one branch of solutions of the state–costate system of Eq. 25–31
 an easier problem to the task's: the smoothed saturation raises the sharpness of a
 smooth clip back to the exact clip of Eq. 32 (:func:`sharpness_steps`); the R descent
 (:func:`r_descent`) lowers the control weight R of Eq. 26 from a raised value back to
-the task's, in adaptive steps.
+the task's, in adaptive steps (with the joint-limit barrier's weight, which the task sets
+relative to R: :func:`raised_problem`).
 
 The R descent
 -------------
@@ -38,6 +39,7 @@ the direct guess at the task's R failing; BENCHMARKS.md):
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Callable
@@ -78,6 +80,22 @@ def sharpness_steps(problem: PMPProblem) -> list[float]:
     """
     k1 = float(np.mean(problem.bounds.k1))
     return [c / k1 for c in SHARPNESS_STEPS]
+
+
+def raised_problem(problem: PMPProblem, factor: float) -> PMPProblem:
+    """The problem of the task with R × ``factor``: R and the joint-limit barrier's weight.
+
+    The barrier's weight is set relative to the motors' stall cost, which is linear in R
+    (:func:`maxload.indirect.limits.task_penalty`), so this is the problem
+    ``build_problem`` makes of the task with R raised, the one whose min-cost NLP gives
+    the descent's first guess; the trade-off between torque and limits stays the task's
+    along the descent.
+    """
+    changes: dict = {"R": problem.R * factor}
+    if problem.limit_penalty is not None:
+        pen = problem.limit_penalty
+        changes["limit_penalty"] = dataclasses.replace(pen, weight=pen.weight * factor)
+    return problem.with_options(**changes)
 
 
 def thin_guess(t: np.ndarray, y: np.ndarray, nodes: int) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +146,7 @@ def r_descent(
     """
 
     def at(factor: float) -> PMPProblem:
-        return problem if factor == 1.0 else problem.with_options(R=problem.R * factor)
+        return problem if factor == 1.0 else raised_problem(problem, factor)
 
     factor = max(1.0, float(start))
     first = at(factor)
@@ -161,6 +179,7 @@ __all__ = [
     "R_DESCENT_START",
     "SHARPNESS_STEPS",
     "r_descent",
+    "raised_problem",
     "sharpness_steps",
     "thin_guess",
 ]
