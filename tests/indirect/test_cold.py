@@ -142,8 +142,9 @@ def test_a_failed_cold_start_records_the_ladder(case1) -> None:
     assert all("tol" in a for a in attempts if a["stage"] != "direct NLP")
 
 
-def test_the_r_descent_rung_is_recorded_stage_by_stage(case1) -> None:
+def test_the_r_descent_rung_is_recorded_stage_by_stage(case1, monkeypatch) -> None:
     """The last rung: the raised-R NLP, then each stage of R on the way down, recorded."""
+    monkeypatch.setattr(cold, "R_DESCENT_START", 2.0)  # four stages instead of ten
     problem = build_problem(case1, PAYLOAD)
     ladder = functools.partial(cold.cold_ladder, case1, problem, PAYLOAD, rungs=("R descent",))
     res, attempts = solve_problem(problem, None, max_nodes=30, ladder=ladder)
@@ -153,6 +154,6 @@ def test_the_r_descent_rung_is_recorded_stage_by_stage(case1) -> None:
     stages = attempts[2:]
     assert all(a["strategy"] == "R descent" for a in stages)
     factors = [a["R_factor"] for a in stages]
-    assert factors[0] == cold.R_DESCENT_START and factors[-1] == 1.0
+    assert factors[0] == 2.0 and factors[-1] == 1.0 and len(factors) > 2
     assert stages[-1]["success"] and res.status == TPBVPStatus.CONVERGED
     assert stages[-1]["nodes"] > 30  # a stage may build more than the first attempt's mesh
