@@ -157,3 +157,45 @@ def test_the_r_descent_rung_is_recorded_stage_by_stage(case1, monkeypatch) -> No
     assert factors[0] == 2.0 and factors[-1] == 1.0 and len(factors) > 2
     assert stages[-1]["success"] and res.status == TPBVPStatus.CONVERGED
     assert stages[-1]["nodes"] > 30  # a stage may build more than the first attempt's mesh
+
+
+def test_the_r_descent_rung_skips_its_nlp_after_the_first_rung_s_failed(case1) -> None:
+    """Raising R changes the cost, not the constraints: no second NLP after a failed one."""
+    problem = build_problem(case1, PAYLOAD)
+    asked: list = []
+
+    def provider(task, payload, final_time):
+        asked.append(float(task.R[0, 0]))
+        return None, {"status": 2, "success": False}
+
+    saved = dict(cold.COLD_GUESS_PROVIDERS)
+    cold.COLD_GUESS_PROVIDERS["min-cost direct"] = provider
+    try:
+        _res, ok = cold.cold_ladder(
+            case1,
+            problem,
+            PAYLOAD,
+            initial_guess(problem),
+            _fake_solve([], set()),
+            1e-3,
+            [],
+            smoothed=lambda t, y: (None, False),
+            rungs=("min-cost direct", "R descent"),
+        )
+        assert not ok and asked == [float(case1.R[0, 0])]  # the task's R only
+        asked.clear()
+        cold.cold_ladder(  # alone, the rung solves its own NLP at 10 R
+            case1,
+            problem,
+            PAYLOAD,
+            initial_guess(problem),
+            _fake_solve([], set()),
+            1e-3,
+            [],
+            smoothed=lambda t, y: (None, False),
+            rungs=("R descent",),
+        )
+        assert asked == [pytest.approx(cold.R_DESCENT_START * float(case1.R[0, 0]))]
+    finally:
+        cold.COLD_GUESS_PROVIDERS.clear()
+        cold.COLD_GUESS_PROVIDERS.update(saved)

@@ -27,7 +27,9 @@ rung's converged solution and each solve recorded as an attempt:
    (:data:`~maxload.indirect.continuation.R_DESCENT_START`), its TPBVP solved there and
    carried down to the task's R (:func:`maxload.indirect.continuation.r_descent`): the
    costliest rung (ten solves or more), and the one that converges near the limit of
-   a stiff arm where the others fail (``tiago-planar-gravity`` at 15.8 kg).
+   a stiff arm where the others fail (``tiago-planar-gravity`` at 15.8 kg).  Skipped
+   when the first rung's NLP found no solution (raising R changes the cost, not the
+   constraints).
 
 If every rung fails the caller falls back to the R-continuation it always ran.
 """
@@ -124,6 +126,7 @@ def _min_cost(ctx: _Ladder) -> tuple[Any, bool]:
             "time": record.get("time", time.perf_counter() - t_start),
         }
     )
+    ctx.nlp_failed = guess is None
     if guess is None:
         return None, False
     t, y = grade_guess(ctx.problem, guess.tpbvp_guess(ctx.problem))
@@ -132,7 +135,10 @@ def _min_cost(ctx: _Ladder) -> tuple[Any, bool]:
 
 def _descent(ctx: _Ladder) -> tuple[Any, bool]:
     provider = COLD_GUESS_PROVIDERS.get("min-cost direct")
-    if provider is None:
+    if provider is None or ctx.nlp_failed:
+        # R weighs the cost, not the constraints: an NLP that found no solution at the
+        # task's R is not tried again at 10 R (Case 1 at 60 kg, infeasible: 3000 IPOPT
+        # iterations and 65 s each)
         return None, False
     t_start = time.perf_counter()
     raised = dataclasses.replace(ctx.task, R=ctx.task.R * R_DESCENT_START)
@@ -217,6 +223,8 @@ class _Ladder:
     tol: float
     attempts: list[dict]
     smoothed: Callable[[np.ndarray, np.ndarray], tuple[Any, bool]]
+    #: The "min-cost direct" rung's NLP found no solution (the R descent then skips its own).
+    nlp_failed: bool = False
 
 
 _RUNG_FUNCTIONS: dict[str, Callable[[_Ladder], tuple[Any, bool]]] = {
