@@ -168,33 +168,18 @@ def test_the_r_descent_rung_skips_its_nlp_after_the_first_rung_s_failed(case1) -
         asked.append(float(task.R[0, 0]))
         return None, {"status": 2, "success": False}
 
+    def climb(rungs):
+        solve, none = _fake_solve([], set()), (lambda t, y: (None, False))
+        quintic = initial_guess(problem)
+        return cold.cold_ladder(case1, problem, PAYLOAD, quintic, solve, 1e-3, [], none, rungs)
+
     saved = dict(cold.COLD_GUESS_PROVIDERS)
     cold.COLD_GUESS_PROVIDERS["min-cost direct"] = provider
     try:
-        _res, ok = cold.cold_ladder(
-            case1,
-            problem,
-            PAYLOAD,
-            initial_guess(problem),
-            _fake_solve([], set()),
-            1e-3,
-            [],
-            smoothed=lambda t, y: (None, False),
-            rungs=("min-cost direct", "R descent"),
-        )
+        _res, ok = climb(("min-cost direct", "R descent"))
         assert not ok and asked == [float(case1.R[0, 0])]  # the task's R only
         asked.clear()
-        cold.cold_ladder(  # alone, the rung solves its own NLP at 10 R
-            case1,
-            problem,
-            PAYLOAD,
-            initial_guess(problem),
-            _fake_solve([], set()),
-            1e-3,
-            [],
-            smoothed=lambda t, y: (None, False),
-            rungs=("R descent",),
-        )
+        climb(("R descent",))  # alone, the rung solves its own NLP at 10 R
         assert asked == [pytest.approx(cold.R_DESCENT_START * float(case1.R[0, 0]))]
     finally:
         cold.COLD_GUESS_PROVIDERS.clear()

@@ -21,9 +21,9 @@ from maxload.search.outcomes import FEASIBLE, NOT_CONVERGED
 from maxload.search.probe import (
     R_DESCENT,
     RETRY_STRATEGIES,
-    descent_applies,
     descent_guess,
     evaluate_probe,
+    min_cost_applies,
 )
 from maxload.task import with_base_constraint
 from support.fakes import fake_result
@@ -45,7 +45,7 @@ def solves(monkeypatch) -> list[tuple[str, float]]:
     monkeypatch.setattr(probe_module, "check_solution", check_solution)
     monkeypatch.setattr(probe_module, "direct_guess", lambda task, mp, d: SimpleNamespace(nodes=5))
     monkeypatch.setattr(probe_module, "descent_guess", lambda task, mp, d: SimpleNamespace(nodes=7))
-    monkeypatch.setattr(probe_module, "descent_applies", lambda task: True)
+    monkeypatch.setattr(probe_module, "min_cost_applies", lambda task: True)
     return made
 
 
@@ -98,6 +98,6 @@ def test_descent_guess_needs_the_nlp_and_the_tpbvp_to_be_one_problem() -> None:
     # the paper's post-check of the base drive: the NLP bounds it and the TPBVP does not
     task = with_base_constraint(maxload.load_task("puma-track"), "post-check")
     assert task.base_actuators is not None
-    assert not descent_applies(task)
+    assert not min_cost_applies(task)
     assert descent_guess(task, 5.0, SimpleNamespace(guess_start=None)) is None
-    assert descent_applies(maxload.load_task("puma-track"))  # the bound inside the PMP
+    assert min_cost_applies(maxload.load_task("puma-track"))  # the bound inside the PMP

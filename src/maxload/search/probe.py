@@ -142,13 +142,9 @@ def direct_guess(task: Task, payload: float, direct: DirectLimit | None):
     """
     if direct is None:
         return None
-    solver = getattr(direct_method, MIN_COST_SOLVER, None)
-    # the min-cost NLP bounds the base drive; under the post-check the TPBVP does not, so
-    # the two are different problems and its costates are no guess for the TPBVP
-    same = task.base_actuators is None or task.solver.base_constraint == "pmp"
-    if solver is not None and same:
+    if min_cost_applies(task):
         # from the best local optimum's motion when the limit is the best of k > 1
-        res = solver(task, payload, warm_start=direct.guess_start)
+        res = getattr(direct_method, MIN_COST_SOLVER)(task, payload, warm_start=direct.guess_start)
         if getattr(res, "success", False):
             return res
         log.info("min-cost direct NLP at %.4g kg failed; the max-payload NLP's guess", payload)
@@ -164,7 +160,7 @@ def descent_guess(task: Task, payload: float, direct: DirectLimit | None):
     as :func:`direct_guess`'s min-cost NLP: the package has it, and the NLP and the
     TPBVP are the same problem.  None otherwise, or when the NLP fails.
     """
-    if direct is None or not descent_applies(task):
+    if direct is None or not min_cost_applies(task):
         return None
     solver = getattr(direct_method, MIN_COST_SOLVER)
     raised = dataclasses.replace(task, R=task.R * R_DESCENT_START)
@@ -172,9 +168,14 @@ def descent_guess(task: Task, payload: float, direct: DirectLimit | None):
     return res if getattr(res, "success", False) else None
 
 
-def descent_applies(task: Task) -> bool:
-    """Whether a probe's ``"R descent"`` is tried: the min-cost NLP exists and is the TPBVP's
-    problem (no base-drive bound, or the bound inside the PMP; see :func:`direct_guess`)."""
+def min_cost_applies(task: Task) -> bool:
+    """Whether the min-cost NLP gives a probe's guesses (``"direct guess"``, ``"R descent"``).
+
+    The package has it, and it is the TPBVP's problem: the task does not bound the base
+    drive, or bounds it inside the PMP.  The NLP always bounds the base drive; under the
+    paper's post-check the TPBVP does not, so the two are different problems and the
+    NLP's costates are no guess for the TPBVP.
+    """
     same = task.base_actuators is None or task.solver.base_constraint == "pmp"
     return same and getattr(direct_method, MIN_COST_SOLVER, None) is not None
 
@@ -476,7 +477,7 @@ def evaluate_probe(
             if strategy in (DIRECT_GUESS, R_DESCENT):
                 if direct is None or final_time is not None:
                     continue
-                if strategy == R_DESCENT and not descent_applies(task):
+                if strategy == R_DESCENT and not min_cost_applies(task):
                     continue
                 ta = time.perf_counter()
                 build = direct_guess if strategy == DIRECT_GUESS else descent_guess
